@@ -13,8 +13,12 @@ min-max, of the one that decides: dev p99 excluding stalls). The configurations:
 - naive: ``step(dt); time.sleep(period)``;
 - deadlines, slack 50 us: absolute deadlines and ``time.sleep``, the kernel's default timer slack;
 - deadlines, slack 1 ns: the same with ``prctl(PR_SET_TIMERSLACK, 1)`` (the library default);
-- + spin N us: the last N us of each period spun on the clock (``loop-check`` uses 100 us);
-- + spin 100 us + SCHED_FIFO (when permitted, else the row says so) and + pinned to the last CPU;
+- + spin N us: the last N us of each period spun on the clock, + SCHED_FIFO (when permitted,
+  else the row says so);
+- + rephase 0.1: the schedule restarted after a tick later than 0.1 period; this is
+  ``RealtimeProfile.control()``, what ``loop-check`` runs; then the same with a 100 us spin,
+  without SCHED_FIFO, and pinned to the last CPU;
+- floor: the same spinning 90 % of each period, which leaves only the pauses of the process;
 - busy-wait: spinning the whole period under the normal scheduler.
 
 The GC is paused in all runner configurations (it costs nothing). See the module docstring of
@@ -30,6 +34,7 @@ import platform
 import statistics
 import sys
 import warnings
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -55,23 +60,21 @@ def configurations(rate_hz: float) -> dict[str, RealtimeProfile | None]:
     """Name -> runner profile (``None``: the naive loop)."""
     period = 1.0 / rate_hz
     last_cpu = max(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+    grid = RealtimeProfile()  # absolute deadlines, the grid kept after a late tick
     configs: dict[str, RealtimeProfile | None] = {
         "naive time.sleep": None,
-        "deadlines, slack 50 us": RealtimeProfile(timer_slack_ns=None),
-        "deadlines, slack 1 ns": RealtimeProfile(),
-        "+ spin 50 us": RealtimeProfile(spin_s=50e-6),
-        "+ spin 100 us (loop-check)": RealtimeProfile.control(),
-        "+ spin 200 us": RealtimeProfile(spin_s=200e-6),
-        "+ spin 100 us + SCHED_FIFO": RealtimeProfile.control(fifo_priority=50),
+        "deadlines, slack 50 us": replace(grid, timer_slack_ns=None),
+        "deadlines, slack 1 ns": grid,
+        "+ spin 100 us": replace(grid, spin_s=100e-6),
+        "+ spin 200 us": replace(grid, spin_s=200e-6),
+        "+ spin 200 us + FIFO": replace(grid, spin_s=200e-6, fifo_priority=50),
+        "+ rephase 0.1 (loop-check)": RealtimeProfile.control(),
+        "loop-check, spin 100 us": RealtimeProfile.control(spin_s=100e-6),
+        "loop-check, no FIFO": RealtimeProfile.control(fifo_priority=None),
     }
     if last_cpu is not None:
-        configs[f"+ spin 100 us + CPU {last_cpu}"] = RealtimeProfile.control(cpus=(last_cpu,))
-        configs[f"+ spin 100 us + FIFO + CPU {last_cpu}"] = RealtimeProfile.control(
-            fifo_priority=50, cpus=(last_cpu,)
-        )
-        configs["+ spin 100 us + FIFO + CPU 0"] = RealtimeProfile.control(
-            fifo_priority=50, cpus=(0,)
-        )
+        configs[f"loop-check + CPU {last_cpu}"] = RealtimeProfile.control(cpus=(last_cpu,))
+    configs["floor: loop-check, spin 90 %"] = RealtimeProfile.control(spin_s=0.9 * period)
     configs["busy-wait, normal scheduler"] = RealtimeProfile(spin_s=period)
     return configs
 
@@ -94,6 +97,7 @@ FIGURES = (
     ("dev p99 excl", lambda s: s.dev_excl_stalls.p99, "{:,.0f}"),
     ("stalls", lambda s: s.stalls, "{:.0f}"),
     ("overruns", lambda s: s.overruns, "{:.0f}"),
+    ("rephases", lambda s: s.rephases, "{:.0f}"),
     ("CPU %", lambda s: s.cpu_percent, "{:.1f}"),
 )
 

@@ -171,6 +171,69 @@ def test_a_tick_more_than_a_period_late_skips_the_missed_deadlines_without_a_bur
     assert step.dts[4] == pytest.approx(0.5 * P, abs=EPS)
 
 
+REPHASE = RealtimeProfile(timer_slack_ns=None, pause_gc=False, rephase_after=0.25)
+
+
+@pytest.mark.parametrize("rephase", [False, True])
+def test_rephase_gives_the_tick_after_a_late_one_a_full_period(rephase: bool) -> None:
+    # GIVEN the wake-up of tick 3 is 0.4 period late (a pause of the process)
+    clock = FakeClock()
+    clock.late = {3: 0.4 * P}
+    step = Recorder(clock)
+    runner = make_runner(clock, step, profile=REPHASE if rephase else OFF)
+    stats = runner.run(0.008)
+    wakes = [(t - step.times[0]) / P for t in step.times]
+    if rephase:
+        # THEN the schedule restarts at that wake-up: the next dt is a full period, and every
+        # later tick keeps the new phase
+        assert wakes == pytest.approx([0, 1, 2, 3.4, 4.4, 5.4, 6.4, 7.4], abs=1e-4)
+        assert step.dts[4:] == pytest.approx([P] * 4, abs=EPS)
+        assert stats.rephases == 1
+    else:
+        # THEN the grid is kept: the late tick is followed by a short one
+        assert wakes == pytest.approx([0, 1, 2, 3.4, 4, 5, 6, 7], abs=1e-4)
+        assert step.dts[4] == pytest.approx(0.6 * P, abs=EPS)
+        assert stats.rephases == 0
+    assert stats.ticks == 8 and stats.skipped == 0 and stats.overruns == 0
+    assert runner.log.lateness_s()[3] == pytest.approx(0.4 * P, abs=EPS)
+
+
+def test_a_tick_late_by_less_than_the_threshold_keeps_the_grid() -> None:
+    clock = FakeClock()
+    clock.late = {3: 0.2 * P}  # below rephase_after = 0.25
+    step = Recorder(clock)
+    stats = make_runner(clock, step, profile=REPHASE).run(0.006)
+    assert [t - step.times[0] for t in step.times] == pytest.approx(
+        [0, 1e-3, 2e-3, 3.2e-3, 4e-3, 5e-3], abs=EPS
+    )
+    assert stats.rephases == 0
+
+
+def test_rephase_after_an_overrun_serves_the_latest_deadline_then_a_full_period() -> None:
+    # GIVEN the step of tick 2 works 3.5 periods: deadlines 3 and 4 pass, 5 is half a period late
+    clock = FakeClock()
+    step = Recorder(clock, {2: 3.5 * P})
+    stats = make_runner(clock, step, profile=REPHASE).run(0.010)
+    wakes = [(t - step.times[0]) / P for t in step.times]
+    # THEN deadlines 3 and 4 are skipped as without rephase, and the grid restarts at 5.5
+    assert wakes == pytest.approx([0, 1, 2, 5.5, 6.5, 7.5, 8.5, 9.5], abs=1e-4)
+    assert stats.skipped == 2 and stats.overruns == 1 and stats.rephases == 1
+    assert stats.ticks + stats.skipped == 10
+
+
+def test_substeps_stay_on_their_every_nth_deadline_after_a_rephase() -> None:
+    clock = FakeClock()
+    clock.late = {2: 0.5 * P}
+    outer: list[float] = []
+    step = Recorder(clock)
+    make_runner(clock, step, profile=REPHASE, substeps=[(lambda dt: outer.append(clock.t), 2)]).run(
+        0.008
+    )
+    # the outer loop runs on ticks 0, 2, 4, 6: every other tick, rephased with them
+    ticks = [step.times.index(min(step.times, key=lambda t: abs(t - o))) for o in outer]
+    assert ticks == [0, 2, 4, 6]
+
+
 def test_a_step_overrunning_less_than_a_period_makes_the_next_tick_late_not_skipped() -> None:
     clock = FakeClock()
     step = Recorder(clock, {2: 1.5 * P})
@@ -490,6 +553,8 @@ def test_the_control_profile_spins_and_asks_for_sched_fifo() -> None:
     default = RealtimeProfile()
     assert default.spin_s == 0.0 and default.fifo_priority is None and default.timer_slack_ns == 1
     assert "SCHED_FIFO priority 50" in p.describe()
+    assert p.rephase_after == rt.CONTROL_REPHASE_AFTER and default.rephase_after is None
+    assert "rephase after 0.1 period" in p.describe() and "rephase" not in default.describe()
 
 
 # ---------------------------------------------------------------------- statistics
@@ -551,6 +616,103 @@ def test_loop_stats_from_ticks_dev_lateness_stalls_and_rate() -> None:
     assert s.work.p50 == pytest.approx(10.0)
     assert s.cpu_percent == pytest.approx(20.0)
     assert s.stalls == 1 and s.overruns == 1
+
+
+def test_loop_stats_take_no_dt_across_the_breaks_between_runs() -> None:
+    # GIVEN two runs of 11 ticks on a 1 ms grid, the second starting 5 s after the first ended
+    wake = [k * P for k in range(11)] + [5.0 + k * P for k in range(11)]
+    zeros = [0.0] * 22
+    common = dict(skipped=0, stalls=0, overruns=0, step_overruns=0, duration_s=0.022, cpu_s=0.001)
+    s = loop_stats(RATE, wake, zeros, zeros, ticks=22, breaks=[11], **common)  # type: ignore[arg-type]
+    # THEN the 5 s gap is no dt: 20 intervals of exactly a period over 20 ms of spans
+    assert s.dt.n == 20 and s.dev.max == pytest.approx(0.0, abs=1e-3)
+    assert s.achieved_hz == pytest.approx(RATE)
+    # WHEN the break is not given THEN the gap is a dt (the test above can fail)
+    joined = loop_stats(RATE, wake, zeros, zeros, ticks=22, **common)  # type: ignore[arg-type]
+    assert joined.dt.n == 21 and joined.dev.max > 4e6
+    for bad in ([0], [22], [True], [1.5]):
+        with pytest.raises(ValueError):
+            loop_stats(RATE, wake, zeros, zeros, ticks=22, breaks=bad, **common)  # type: ignore[arg-type]
+
+
+def test_loop_check_interleaves_the_loops_in_blocks_and_measures_the_floor() -> None:
+    # GIVEN a fake clock whose reads cost 1 us (so the floor's spin ends) and 4 blocks
+    clock = FakeClock(read_cost=1e-6)
+    order: list[tuple[str, float]] = []
+    real_run = LoopRunner.run, NaiveLoop.run
+
+    def spy(kind: str, run: object) -> object:
+        def wrapped(self: object, seconds: float) -> object:
+            name = kind if kind == "naive" else ("floor" if self._profile.spin_s else "runner")  # type: ignore[attr-defined]
+            order.append((name, seconds))
+            return run(self, seconds)  # type: ignore[operator]
+
+        return wrapped
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(LoopRunner, "run", spy("runner", real_run[0]))
+        mp.setattr(NaiveLoop, "run", spy("naive", real_run[1]))
+        result = rt.loop_check(
+            RATE, 0.02, profile=OFF, block_s=0.005, clock=clock, sleep=clock.sleep
+        )
+    # THEN the loops take turns, 4 blocks of 5 ms each
+    assert order == [("runner", 0.005), ("naive", 0.005), ("floor", 0.005)] * 4
+    assert result.blocks == 4
+    assert result.floor is not None and result.floor_dt_s
+    for stats, dts in (
+        (result.runner, result.runner_dt_s),
+        (result.floor, result.floor_dt_s),
+    ):
+        # each served its 20 deadlines; no dt spans the other loops' blocks
+        assert stats.ticks == 20 and stats.dt.n == len(dts) == 16
+        assert max(dts) < 1.5 * P
+    assert result.floor.cpu_percent >= 0.0
+    assert set(result.to_json()) == {"rate_hz", "seconds", "runner", "naive", "floor"}
+    report = rt.format_loop_check(result)
+    assert "floor" in report.splitlines()[5] and "spinning 90%" in report
+    # WHEN the floor is not asked for THEN the JSON is the four keys of the issue
+    clock = FakeClock()
+    plain = rt.loop_check(RATE, 0.004, profile=OFF, floor=False, clock=clock, sleep=clock.sleep)
+    assert plain.floor is None
+    assert list(plain.to_json()) == ["rate_hz", "seconds", "runner", "naive"]
+    assert "floor" not in rt.format_loop_check(plain)
+
+
+def _stats_with_p99(dev_us: float) -> rt.LoopStats:
+    # 100 ticks on the grid, 3 of them dev_us off it and back: p99 excl. stalls about dev_us
+    wake, t = [], 0.0
+    for k in range(100):
+        wake.append(t + (dev_us * 1e-6 if k in (20, 50, 80) else 0.0))
+        t += P
+    zeros = [0.0] * 100
+    return loop_stats(
+        RATE,
+        wake,
+        zeros,
+        zeros,
+        ticks=100,
+        skipped=0,
+        stalls=0,
+        overruns=0,
+        step_overruns=0,
+        duration_s=0.1,
+        cpu_s=0.01,
+    )
+
+
+@pytest.mark.parametrize("floor_us", [100.0, 600.0])
+def test_the_report_says_whether_the_host_or_the_runner_missed_the_p99(floor_us: float) -> None:
+    runner, floor = _stats_with_p99(600.0), _stats_with_p99(floor_us)
+    assert runner.dev_excl_stalls.p99 > 250.0
+    result = LoopCheckResult(RATE, 0.1, OFF, runner, runner, floor=floor)
+    report = rt.format_loop_check(result)
+    if floor_us < 250.0:
+        assert "the floor meets the p99 goal" in report
+    else:
+        assert "the floor misses the p99 goal too" in report
+    # and no such note when the runner meets it
+    ok = LoopCheckResult(RATE, 0.1, OFF, _stats_with_p99(100.0), runner, floor=floor)
+    assert "p99 goal" not in rt.format_loop_check(ok)
 
 
 def test_the_summary_has_exactly_the_loop_check_fields_and_to_dict_is_json() -> None:
@@ -625,7 +787,18 @@ def test_bad_settings_are_refused(kwargs: dict[str, object]) -> None:
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"spin_s": -1e-6}, {"timer_slack_ns": 0}, {"fifo_priority": 100}, {"cpus": ()}],
+    [
+        {"spin_s": -1e-6},
+        {"timer_slack_ns": 0},
+        {"fifo_priority": 100},
+        {"cpus": ()},
+        {"rephase_after": 0.0},
+        {"rephase_after": -0.1},
+        {"rephase_after": math.nan},
+        {"rephase_after": math.inf},
+        {"rephase_after": True},
+        {"rephase_after": "0.1"},
+    ],
 )
 def test_bad_profiles_are_refused(kwargs: dict[str, object]) -> None:
     with pytest.raises((TypeError, ValueError)):
@@ -674,9 +847,9 @@ def test_loop_check_writes_the_json_fields_with_their_types(
     report = capsys.readouterr().out
     assert "runner" in report and "naive" in report and "p99 excl. stalls" in report
     data = json.loads(out.read_text())
-    assert list(data) == ["rate_hz", "seconds", "runner", "naive"]
+    assert list(data) == ["rate_hz", "seconds", "runner", "naive", "floor"]
     assert data["rate_hz"] == 1000.0 and data["seconds"] == 0.2
-    for loop in ("runner", "naive"):
+    for loop in ("runner", "naive", "floor"):
         fields = data[loop]
         assert set(fields) == {
             "achieved_hz",
@@ -694,6 +867,18 @@ def test_loop_check_writes_the_json_fields_with_their_types(
                 assert type(value) is int and value >= 0, key
             else:
                 assert type(value) is float and math.isfinite(value), key
+
+
+def test_loop_check_no_floor_writes_the_four_keys_of_the_issue(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    parser = argparse.ArgumentParser(prog="robustpid")
+    register(parser.add_subparsers(dest="command", required=True))
+    out = tmp_path / "loop.json"
+    args = parser.parse_args(["loop-check", "--seconds", "0.1", "--no-floor", "--json", str(out)])
+    assert args.func(args) == 0
+    assert "floor:" not in capsys.readouterr().out
+    assert list(json.loads(out.read_text())) == ["rate_hz", "seconds", "runner", "naive"]
 
 
 def test_loop_check_refuses_a_cpu_it_may_not_use(capsys: pytest.CaptureFixture[str]) -> None:

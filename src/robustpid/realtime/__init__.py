@@ -4,14 +4,18 @@ The only layer of robustpid that reads a clock. Standard library only (the optio
 ``loop-check`` imports matplotlib when it is drawn).
 
 - :class:`LoopRunner`: a step function at a fixed rate on absolute deadlines, with the measured
-  dt, multi-rate sub-steps, skip-don't-burst overruns, a failsafe on signals, exceptions and the
-  watchdog, and :class:`LoopStats` at the end.
+  dt, multi-rate sub-steps, skip-don't-burst overruns (and, with ``rephase_after``, a new phase
+  after a late tick), a failsafe on signals, exceptions and the watchdog, and
+  :class:`LoopStats` at the end.
 - :class:`RealtimeProfile`: timer slack, spin finish, CPU pinning, SCHED_FIFO and the GC;
   :func:`apply_profile` applies one for a loop of your own.
-- :class:`NaiveLoop` and :func:`loop_check`: the measurement behind ``robustpid loop-check``.
+- :class:`NaiveLoop` and :func:`loop_check`: the measurement behind ``robustpid loop-check``
+  (the runner, the naive loop and the floor, taking turns).
 """
 
 from robustpid.realtime.check import (
+    BLOCK_S,
+    FLOOR_SPIN_FRACTION,
     LoopCheckResult,
     format_loop_check,
     loop_check,
@@ -20,6 +24,7 @@ from robustpid.realtime.check import (
 )
 from robustpid.realtime.profile import (
     CONTROL_FIFO_PRIORITY,
+    CONTROL_REPHASE_AFTER,
     CONTROL_SPIN_S,
     AppliedProfile,
     RealtimeError,
@@ -41,10 +46,13 @@ from robustpid.realtime.stats import (
 )
 
 __all__ = [
+    "BLOCK_S",
     "CONTROL_FIFO_PRIORITY",
+    "CONTROL_REPHASE_AFTER",
     "CONTROL_SPIN_S",
     "DEFAULT_STALL_S",
     "FAILSAFE_REASONS",
+    "FLOOR_SPIN_FRACTION",
     "AppliedProfile",
     "Distribution",
     "LoopCheckResult",

@@ -11,15 +11,17 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, Protocol
 
 from robustpid.pid import PID
 from robustpid.realtime.profile import RealtimeProfile
 from robustpid.realtime.runner import LoopRunner, NaiveLoop
-from robustpid.realtime.stats import LoopStats
+from robustpid.realtime.stats import LoopStats, TickLog, loop_stats
 
 __all__ = [
+    "BLOCK_S",
+    "FLOOR_SPIN_FRACTION",
     "GOALS",
     "LoopCheckResult",
     "format_loop_check",
@@ -77,6 +79,13 @@ def pid_plant_step(setpoint: float = 1.0) -> tuple[Callable[[float], float], PID
     return step, pid
 
 
+#: The spin finish of the floor loop, as a fraction of the period: it sleeps the rest, so a
+#: SCHED_FIFO loop leaves the kernel's real-time throttling (5 % of each second) alone.
+FLOOR_SPIN_FRACTION = 0.9
+#: The length of the blocks in which loop-check interleaves its loops [s].
+BLOCK_S = 1.0
+
+
 @dataclass(frozen=True)
 class LoopCheckResult:
     """The outcome of :func:`loop_check`.
@@ -93,6 +102,13 @@ class LoopCheckResult:
         The statistics of the runner and of the naive loop.
     runner_dt_s, naive_dt_s : tuple of float
         Their measured dt, tick by tick [s] (for the histogram).
+    floor : LoopStats or None
+        The floor: the same runner spinning :data:`FLOOR_SPIN_FRACTION` of each period, so
+        that only the pauses of the process remain (``None``: not measured).
+    floor_dt_s : tuple of float
+        Its measured dt [s].
+    blocks : int
+        The number of blocks each loop ran in, taking turns.
     """
 
     rate_hz: float
@@ -102,19 +118,25 @@ class LoopCheckResult:
     naive: LoopStats
     runner_dt_s: tuple[float, ...] = field(repr=False, default=())
     naive_dt_s: tuple[float, ...] = field(repr=False, default=())
+    floor: LoopStats | None = None
+    floor_dt_s: tuple[float, ...] = field(repr=False, default=())
+    blocks: int = 1
 
     def to_json(self) -> dict[str, Any]:
-        """``{"rate_hz", "seconds", "runner": {...}, "naive": {...}}``, see LoopStats.summary."""
-        return {
+        """``{"rate_hz", "seconds", "runner", "naive"[, "floor"]}``, see LoopStats.summary."""
+        out: dict[str, Any] = {
             "rate_hz": self.rate_hz,
             "seconds": self.seconds,
             "runner": self.runner.summary(),
             "naive": self.naive.summary(),
         }
+        if self.floor is not None:
+            out["floor"] = self.floor.summary()
+        return out
 
-    def goals_met(self) -> dict[str, bool]:
-        """Which of :data:`GOALS` the runner met (``False`` for an undefined figure)."""
-        s = self.runner
+    def goals_met(self, stats: LoopStats | None = None) -> dict[str, bool]:
+        """Which of :data:`GOALS` the runner (or ``stats``) met (``False`` when undefined)."""
+        s = self.runner if stats is None else stats
         period_us = 1e6 / self.rate_hz
         return {
             "dt_p50_within_us": abs(s.dt.p50 - period_us) <= GOALS["dt_p50_within_us"],
@@ -124,26 +146,102 @@ class LoopCheckResult:
         }
 
 
+class _Loop(Protocol):
+    @property
+    def log(self) -> TickLog: ...
+
+    def run(self, seconds: float) -> LoopStats: ...
+
+
+class _Blocks:
+    """The blocks one loop ran in, and their statistics taken together."""
+
+    def __init__(self, rate_hz: float, loop: _Loop) -> None:
+        self.rate_hz = rate_hz
+        self.loop = loop
+        self.parts: list[LoopStats] = []
+        self.wake: list[float] = []
+        self.late: list[float] = []
+        self.work: list[float] = []
+        self.breaks: list[int] = []
+        self.dt: list[float] = []
+
+    def run(self, seconds: float) -> LoopStats:
+        stats = self.loop.run(seconds)
+        log = self.loop.log
+        if self.wake and len(log):
+            self.breaks.append(len(self.wake))
+        self.wake += log.wake_s()
+        self.late += log.lateness_s()
+        self.work += log.work_s()
+        self.dt += log.dt_s()
+        self.parts.append(stats)
+        return stats
+
+    def stats(self) -> LoopStats:
+        parts = self.parts
+        notes: list[str] = []
+        for p in parts:
+            notes += [n for n in p.notes if n not in notes]
+        duration = math.fsum(p.duration_s for p in parts)
+        cpu = math.fsum(p.cpu_percent * p.duration_s / 100.0 for p in parts)
+        stopped = [p.stop_reason for p in parts if p.stop_reason != "completed"]
+        return loop_stats(
+            self.rate_hz,
+            self.wake,
+            self.late,
+            self.work,
+            ticks=sum(p.ticks for p in parts),
+            skipped=sum(p.skipped for p in parts),
+            stalls=sum(p.stalls for p in parts),
+            overruns=sum(p.overruns for p in parts),
+            step_overruns=sum(p.step_overruns for p in parts),
+            rephases=sum(p.rephases for p in parts),
+            duration_s=duration,
+            cpu_s=cpu,
+            stall_s=parts[0].stall_s,
+            stop_reason=stopped[0] if stopped else "completed",
+            notes=notes,
+            breaks=[b for b in self.breaks if 0 < b < len(self.wake)],
+        )
+
+
 def loop_check(
     rate_hz: float = 1000.0,
     seconds: float = 10.0,
     *,
     profile: RealtimeProfile | None = None,
+    floor: bool = True,
+    block_s: float = BLOCK_S,
     clock: Callable[[], float] = time.perf_counter,
     sleep: Callable[[float], object] = time.sleep,
 ) -> LoopCheckResult:
-    """Measure the runner and the naive loop, one after the other, on this machine.
+    """Measure the runner, the naive loop and the floor on this machine, interleaved.
+
+    The loops take turns in blocks of ``block_s`` until each has run ``seconds``, so all of
+    them meet the same spells of host noise (on a shared virtual machine these come and go over
+    seconds to minutes, and measuring one loop after the other compares the spells, not the
+    loops). The floor is the runner with a spin finish of :data:`FLOOR_SPIN_FRACTION` of the
+    period: it absorbs any late wake-up from sleep, so what it still shows is the time the
+    process was not running at all, which no loop can remove. Each block applies and restores
+    the profile, and no dt is taken across blocks.
 
     Parameters
     ----------
     rate_hz : float
         The loop rate [Hz].
     seconds : float
-        How long each loop runs [s].
+        How long each loop runs in all [s].
     profile : RealtimeProfile or None
-        The runner's profile; ``None``: :meth:`RealtimeProfile.control`.
+        The runner's profile; ``None``: :meth:`RealtimeProfile.control`. The floor uses it with
+        the longer spin.
+    floor : bool
+        Whether to measure the floor (it costs ``FLOOR_SPIN_FRACTION`` of one core while it
+        runs).
+    block_s : float
+        The length of a block [s], > 0.
     clock, sleep : callable
-        The clock [s] and sleep of both loops.
+        The clock [s] and sleep of the loops.
 
     Returns
     -------
@@ -152,26 +250,49 @@ def loop_check(
     Raises
     ------
     KeyboardInterrupt
-        When SIGINT or SIGTERM ended the runner (the naive loop is then not run).
+        When SIGINT or SIGTERM ended the runner or the floor (the measurement stops there).
     """
     if profile is None:
         profile = RealtimeProfile.control()
+    duration = float(seconds)
+    if not (math.isfinite(duration) and duration > 0.0):
+        raise ValueError(f"seconds must be finite and > 0, got {seconds!r}")
+    if not (math.isfinite(block_s) and block_s > 0.0):
+        raise ValueError(f"block_s must be finite and > 0, got {block_s!r}")
     runner_step, _ = pid_plant_step()
-    runner = LoopRunner(rate_hz, runner_step, profile=profile, clock=clock, sleep=sleep)
-    runner_stats = runner.run(seconds)
-    if runner_stats.stop_reason in ("SIGINT", "SIGTERM"):
-        raise KeyboardInterrupt(runner_stats.stop_reason)
+    runner = _Blocks(
+        rate_hz, LoopRunner(rate_hz, runner_step, profile=profile, clock=clock, sleep=sleep)
+    )
     naive_step, _ = pid_plant_step()
-    naive = NaiveLoop(rate_hz, naive_step, clock=clock, sleep=sleep)
-    naive_stats = naive.run(seconds)
+    naive = _Blocks(rate_hz, NaiveLoop(rate_hz, naive_step, clock=clock, sleep=sleep))
+    loops = [runner, naive]
+    floor_loop: _Blocks | None = None
+    if floor:
+        floor_step, _ = pid_plant_step()
+        floor_profile = replace(profile, spin_s=FLOOR_SPIN_FRACTION / rate_hz)
+        floor_loop = _Blocks(
+            rate_hz,
+            LoopRunner(rate_hz, floor_step, profile=floor_profile, clock=clock, sleep=sleep),
+        )
+        loops.append(floor_loop)
+    n_blocks = max(1, math.ceil(duration / block_s - 1e-9))
+    length = duration / n_blocks
+    for _ in range(n_blocks):
+        for loop in loops:
+            stats = loop.run(length)
+            if stats.stop_reason in ("SIGINT", "SIGTERM"):
+                raise KeyboardInterrupt(stats.stop_reason)
     return LoopCheckResult(
         rate_hz=float(rate_hz),
-        seconds=float(seconds),
+        seconds=duration,
         profile=profile,
-        runner=runner_stats,
-        naive=naive_stats,
-        runner_dt_s=tuple(runner.log.dt_s()),
-        naive_dt_s=tuple(naive.log.dt_s()),
+        runner=runner.stats(),
+        naive=naive.stats(),
+        runner_dt_s=tuple(runner.dt),
+        naive_dt_s=tuple(naive.dt),
+        floor=None if floor_loop is None else floor_loop.stats(),
+        floor_dt_s=() if floor_loop is None else tuple(floor_loop.dt),
+        blocks=n_blocks,
     )
 
 
@@ -180,61 +301,90 @@ def _fmt(x: float, digits: int = 1) -> str:
 
 
 def format_loop_check(result: LoopCheckResult) -> str:
-    """The jitter report: the runner beside the naive loop, and the runner's goals."""
-    r, n = result.runner, result.naive
+    """The jitter report: the runner beside the naive loop (and the floor), and the goals."""
+    loops = [result.runner, result.naive]
+    if result.floor is not None:
+        loops.append(result.floor)
+    r = result.runner
     period_us = 1e6 / result.rate_hz
     met = result.goals_met()
 
     def mark(key: str) -> str:
         return "met" if met[key] else "NOT MET"
 
-    rows: list[tuple[str, str, str, str]] = [
-        ("achieved rate [Hz]", _fmt(r.achieved_hz), _fmt(n.achieved_hz), ""),
-        (
+    def row(label: str, fn: Callable[[LoopStats], str], goal: str = "") -> list[str]:
+        return [label, *(fn(s) for s in loops), goal]
+
+    rows = [
+        row("achieved rate [Hz]", lambda s: _fmt(s.achieved_hz)),
+        row(
             "ticks served",
-            _fmt(r.served_fraction, 3),
-            _fmt(n.served_fraction, 3),
+            lambda s: _fmt(s.served_fraction, 3),
             f">= {GOALS['served_fraction']:g}  {mark('served_fraction')}",
         ),
-        (
+        row(
             "dt p50 [us]",
-            _fmt(r.dt.p50),
-            _fmt(n.dt.p50),
+            lambda s: _fmt(s.dt.p50),
             f"{period_us:,.0f} +- {GOALS['dt_p50_within_us']:g}  {mark('dt_p50_within_us')}",
         ),
-        ("wake-up lateness p50 [us]", _fmt(r.lateness.p50), _fmt(n.lateness.p50), ""),
-        (
+        row("wake-up lateness p50 [us]", lambda s: _fmt(s.lateness.p50)),
+        row(
             "wake-up lateness p90 [us]",
-            _fmt(r.lateness.p90),
-            _fmt(n.lateness.p90),
+            lambda s: _fmt(s.lateness.p90),
             f"<= {GOALS['lateness_p90_us']:g}  {mark('lateness_p90_us')}",
         ),
-        ("|dt - period| p50 [us]", _fmt(r.dev.p50), _fmt(n.dev.p50), ""),
-        ("|dt - period| p99 [us]", _fmt(r.dev.p99), _fmt(n.dev.p99), ""),
-        (
+        row("|dt - period| p50 [us]", lambda s: _fmt(s.dev.p50)),
+        row("|dt - period| p99 [us]", lambda s: _fmt(s.dev.p99)),
+        row(
             "|dt - period| p99 excl. stalls [us]",
-            _fmt(r.dev_excl_stalls.p99),
-            _fmt(n.dev_excl_stalls.p99),
+            lambda s: _fmt(s.dev_excl_stalls.p99),
             f"<= {GOALS['dev_p99_excl_stalls_us']:g}  {mark('dev_p99_excl_stalls_us')}",
         ),
-        ("|dt - period| max [us]", _fmt(r.dev.max), _fmt(n.dev.max), ""),
-        (f"stalls (dt > period + {r.stall_s * 1e3:g} ms)", str(r.stalls), str(n.stalls), ""),
-        ("overruns (a deadline lost)", str(r.overruns), str(n.overruns), ""),
-        ("step work p50 [us]", _fmt(r.work.p50), _fmt(n.work.p50), ""),
-        ("CPU [% of one core]", _fmt(r.cpu_percent), _fmt(n.cpu_percent), ""),
+        row("|dt - period| max [us]", lambda s: _fmt(s.dev.max)),
+        row(f"stalls (dt > period + {r.stall_s * 1e3:g} ms)", lambda s: str(s.stalls)),
+        row("overruns (a deadline lost)", lambda s: str(s.overruns)),
+        row("rephases (late ticks)", lambda s: str(s.rephases)),
+        row("step work p50 [us]", lambda s: _fmt(s.work.p50)),
+        row("CPU [% of one core]", lambda s: _fmt(s.cpu_percent)),
     ]
-    w0 = max(len(row[0]) for row in rows)
-    w1 = max(8, *(len(row[1]) for row in rows))
-    w2 = max(8, *(len(row[2]) for row in rows))
+    names = ["runner", "naive", "floor"][: len(loops)]
+    widths = [max(len(x[0]) for x in rows)]
+    widths += [max(8, len(names[i]), *(len(x[i + 1]) for x in rows)) for i in range(len(loops))]
+    head = ["", *names, "goal (runner)"]
+
+    def line(cells: list[str]) -> str:
+        parts = [f"{cells[0]:<{widths[0]}}"]
+        parts += [f"{c:>{w}}" for c, w in zip(cells[1:-1], widths[1:], strict=True)]
+        parts.append(cells[-1])
+        return "  ".join(parts).rstrip()
+
+    blocks = result.blocks
     lines = [
-        f"loop-check: {result.rate_hz:g} Hz for {result.seconds:g} s each; the step is a PID "
-        "on a simulated first-order plant",
+        f"loop-check: {result.rate_hz:g} Hz for {result.seconds:g} s each, interleaved in "
+        f"blocks of about {result.seconds / blocks:g} s; the step is a PID on a simulated "
+        "first-order plant",
         f"runner: absolute deadlines; {result.profile.describe()}",
         f"naive:  step(dt); time.sleep({1.0 / result.rate_hz:g}); nothing applied",
-        "",
-        f"{'':<{w0}}  {'runner':>{w1}}  {'naive':>{w2}}  goal (runner)",
     ]
-    lines += [f"{a:<{w0}}  {b:>{w1}}  {c:>{w2}}  {d}".rstrip() for a, b, c, d in rows]
+    if result.floor is not None:
+        lines.append(
+            f"floor:  the runner spinning {FLOOR_SPIN_FRACTION:.0%} of each period: what is left "
+            "is the time the process did not run"
+        )
+    lines += ["", line(head)]
+    lines += [line(x) for x in rows]
+    f = result.floor
+    if f is not None and not met["dev_p99_excl_stalls_us"]:
+        if not result.goals_met(f)["dev_p99_excl_stalls_us"]:
+            lines.append(
+                "note: the floor misses the p99 goal too: in this run the host paused the "
+                "process more often than 1 tick in 100, whatever the loop does"
+            )
+        else:
+            lines.append(
+                "note: the floor meets the p99 goal: the runner's wake-ups from sleep lost it "
+                "(try a longer --spin-us, or --pin a quiet CPU)"
+            )
     for note in r.notes:
         lines.append(f"note: {note}")
     return "\n".join(lines)
@@ -261,12 +411,22 @@ def plot_dt_histogram(result: LoopCheckResult, path: str) -> None:
     bins = [top * i / 300 for i in range(301)]
     fig = Figure(figsize=(8.0, 4.5), layout="constrained")
     ax = fig.subplots()
-    for label, dts, color in (
-        ("runner", result.runner_dt_s, "tab:blue"),
-        ("naive time.sleep", result.naive_dt_s, "tab:orange"),
+    for label, dts, color, width in (  # the runner last, on top
+        ("naive time.sleep", result.naive_dt_s, "tab:orange", 1.0),
+        ("floor: the runner spinning", result.floor_dt_s, "tab:green", 1.0),
+        ("runner", result.runner_dt_s, "tab:blue", 1.6),
     ):
+        if not dts:
+            continue
         us = [min(d * 1e6, top) for d in dts]  # the last bin holds everything beyond
-        ax.hist(us, bins=bins, histtype="step", color=color, label=f"{label} ({len(us)} ticks)")
+        ax.hist(
+            us,
+            bins=bins,
+            histtype="step",
+            color=color,
+            linewidth=width,
+            label=f"{label} ({len(us)} ticks)",
+        )
     ax.axvline(period_us, color="k", linewidth=0.8, linestyle="--", label="period")
     ax.set_yscale("log")
     ax.set_xlabel(f"measured dt [us] (the last bin holds everything above {top:,.0f} us)")

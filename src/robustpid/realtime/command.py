@@ -12,9 +12,16 @@ import os
 import sys
 import warnings
 
-from robustpid.realtime.check import format_loop_check, loop_check, plot_dt_histogram
+from robustpid.realtime.check import (
+    BLOCK_S,
+    FLOOR_SPIN_FRACTION,
+    format_loop_check,
+    loop_check,
+    plot_dt_histogram,
+)
 from robustpid.realtime.profile import (
     CONTROL_FIFO_PRIORITY,
+    CONTROL_REPHASE_AFTER,
     CONTROL_SPIN_S,
     RealtimeError,
     RealtimeProfile,
@@ -88,9 +95,9 @@ def _cmd_loop_check(args: argparse.Namespace) -> int:
         fifo_priority=priority,
         strict=args.fifo is not None,  # asked for explicitly: no silent fallback
     )
+    loops = "the runner and the naive loop" if args.no_floor else "the runner, naive loop and floor"
     print(
-        f"measuring the runner, then the naive loop, {args.seconds:g} s each "
-        f"at {args.rate:g} Hz...",
+        f"measuring {loops}, {args.seconds:g} s each at {args.rate:g} Hz, taking turns...",
         file=sys.stderr,
         flush=True,
     )
@@ -98,7 +105,7 @@ def _cmd_loop_check(args: argparse.Namespace) -> int:
         with warnings.catch_warnings():
             # what could not be applied is printed with the report, as a note
             warnings.simplefilter("ignore", RealtimeWarning)
-            result = loop_check(args.rate, args.seconds, profile=profile)
+            result = loop_check(args.rate, args.seconds, profile=profile, floor=not args.no_floor)
     except RealtimeError as exc:
         print(f"robustpid loop-check: {exc}", file=sys.stderr)
         return 1
@@ -136,11 +143,15 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "loop-check",
         help="measure the real-time loop runner beside a naive time.sleep loop",
         description=(
-            "Run a PID on a simulated plant in the real-time loop runner, then in a naive "
-            "'step(dt); time.sleep(period)' loop, and print the jitter of both. The runner uses "
-            "the real-time profile recommended for control loops: absolute deadlines, 1 ns "
-            f"timer slack, the GC paused, a {CONTROL_SPIN_S * 1e6:g} us spin finish and "
-            f"SCHED_FIFO priority {CONTROL_FIFO_PRIORITY} where permitted."
+            "Run a PID on a simulated plant in the real-time loop runner, in a naive "
+            "'step(dt); time.sleep(period)' loop and in the floor (the runner spinning "
+            f"{FLOOR_SPIN_FRACTION:.0%} of each period, which shows the pauses of the host), "
+            f"taking turns in blocks of {BLOCK_S:g} s so that all meet the same host noise, and "
+            "print the jitter of each. The runner uses the real-time profile recommended for "
+            "control loops: absolute deadlines, restarted after a tick later than "
+            f"{CONTROL_REPHASE_AFTER:g} period, 1 ns timer slack, the GC paused, a "
+            f"{CONTROL_SPIN_S * 1e6:g} us spin finish and SCHED_FIFO priority "
+            f"{CONTROL_FIFO_PRIORITY} where permitted."
         ),
     )
     p.add_argument(
@@ -183,6 +194,11 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
             "spin finish of the runner [us] (default %(default)g; 0: sleep only). "
             "Costs about US x rate of one core"
         ),
+    )
+    p.add_argument(
+        "--no-floor",
+        action="store_true",
+        help=f"skip the floor (it costs {FLOOR_SPIN_FRACTION:.0%} of one core while it runs)",
     )
     p.add_argument("--json", default=None, metavar="PATH", help="write the figures as JSON")
     p.add_argument(

@@ -25,6 +25,7 @@ from types import TracebackType
 
 __all__ = [
     "CONTROL_FIFO_PRIORITY",
+    "CONTROL_REPHASE_AFTER",
     "CONTROL_SPIN_S",
     "AppliedProfile",
     "RealtimeError",
@@ -38,13 +39,17 @@ __all__ = [
 _PR_SET_TIMERSLACK = 29
 _PR_GET_TIMERSLACK = 30
 
-#: The spin finish of :meth:`RealtimeProfile.control` [s]. Sleeping alone (1 ns slack) wakes
-#: 45 us late at p50 and 90 us at p90 on the 2-core development VM; 50 us of spin leaves a p90 of
-#: about 40 us, 100 us leaves 0.1 us, at about 10 % of one core at 1 kHz.
-CONTROL_SPIN_S = 100e-6
+#: The spin finish of :meth:`RealtimeProfile.control` [s]. On the 2-core development VM a 900 us
+#: sleep (1 ns slack, SCHED_FIFO) overshoots by 45-50 us at p50 and 114-129 us at p90, so a
+#: 100 us spin leaves a p90 lateness of 4-48 us and 200 us leaves 0.1 us, at about 20 % of one
+#: core at 1 kHz (2 % at 100 Hz).
+CONTROL_SPIN_S = 200e-6
 #: The SCHED_FIFO priority of :meth:`RealtimeProfile.control`: mid-range, like ros2_control's
 #: controller thread; threaded interrupt handlers also run at 50 on Linux.
 CONTROL_FIFO_PRIORITY = 50
+#: The rephase threshold of :meth:`RealtimeProfile.control` [periods]: with the spin finish a
+#: tick is on time, so one later than a tenth of a period was held up by a pause of the process.
+CONTROL_REPHASE_AFTER = 0.1
 
 
 class RealtimeError(OSError):
@@ -122,15 +127,15 @@ class RealtimeProfile:
     ``RealtimeProfile()`` is the library's default: 1 ns timer slack and the garbage collector
     paused, which cost no CPU; the spin finish, CPU pinning and SCHED_FIFO are opt-in.
     :meth:`control` is the profile ``robustpid loop-check`` uses and the docs recommend for
-    control loops (it adds a 100 us spin finish and SCHED_FIFO where permitted), :meth:`off`
-    asks for nothing.
+    control loops (it adds a 200 us spin finish, a rephase after a late tick and SCHED_FIFO
+    where permitted), :meth:`off` asks for nothing.
 
     Parameters
     ----------
     spin_s : float
         The last part of each period that the loop waits by spinning on the clock instead of
         sleeping [s], >= 0. It removes the sleep's wake-up latency (tens of us) from the tick,
-        at a CPU cost of about ``spin_s * rate_hz`` of one core (100 us at 1 kHz: 10 %).
+        at a CPU cost of about ``spin_s * rate_hz`` of one core (200 us at 1 kHz: 20 %).
     timer_slack_ns : int or None
         Timer slack of the loop's thread [ns] (Linux ``prctl``), or ``None`` to leave it. The
         Linux default of 50 us delays every wake-up by up to that much; 1 ns costs nothing.
@@ -150,6 +155,16 @@ class RealtimeProfile:
         the cyclic garbage collector never pauses a tick; the previous state is restored after.
         Reference counting still frees everything that is not in a cycle. Ask the runner for a
         controlled collection (``gc_collect_every=``) if the step makes cyclic garbage.
+    rephase_after : float or None
+        Restart the schedule at a tick that wakes more than this fraction of a period after
+        its deadline (> 0), so that the next tick comes one full period after it instead of
+        at the next deadline of the old grid; ``None`` keeps every deadline on the grid.
+        After a pause of the process (a hypervisor stall, an interrupt storm) the grid gives
+        two irregular intervals, the long one and then the rest of a period; rephasing leaves
+        only the long one. The price is phase: each rephase moves the grid later by the
+        lateness, so the loop no longer stays locked to the clock over a long run (on the
+        development VM at 1 kHz, 1.5-2 % of the ticks were rephased and 0.7-0.9 % fewer
+        served). Keep ``None`` when ticks must stay aligned to an external schedule.
     strict : bool
         Raise :class:`RealtimeError` when a requested setting cannot be applied, instead of
         warning and running without it.
@@ -160,6 +175,7 @@ class RealtimeProfile:
     cpus: tuple[int, ...] | None = None
     fifo_priority: int | None = None
     pause_gc: bool = True
+    rephase_after: float | None = None
     strict: bool = False
 
     def __post_init__(self) -> None:
@@ -181,6 +197,13 @@ class RealtimeProfile:
             ):
                 raise ValueError(f"cpus must be a non-empty tuple of CPU numbers, got {cpus!r}")
             object.__setattr__(self, "cpus", tuple(sorted(set(cpus))))
+        reph = self.rephase_after
+        if reph is not None:
+            if isinstance(reph, bool) or not isinstance(reph, (int, float)):
+                raise TypeError(f"rephase_after must be a number of periods or None, got {reph!r}")
+            if not (math.isfinite(reph) and reph > 0.0):
+                raise ValueError(f"rephase_after must be finite and > 0 [periods], got {reph!r}")
+            object.__setattr__(self, "rephase_after", float(reph))
         prio = self.fifo_priority
         if prio is not None and (isinstance(prio, bool) or not isinstance(prio, int)):
             raise TypeError(f"fifo_priority must be an int or None, got {prio!r}")
@@ -194,18 +217,23 @@ class RealtimeProfile:
         spin_s: float = CONTROL_SPIN_S,
         cpus: tuple[int, ...] | None = None,
         fifo_priority: int | None = CONTROL_FIFO_PRIORITY,
+        rephase_after: float | None = CONTROL_REPHASE_AFTER,
         strict: bool = False,
     ) -> RealtimeProfile:
         """The profile recommended for control loops, and the default of ``loop-check``.
 
-        1 ns timer slack, the GC paused, a 100 us spin finish (about 10 % of one core at 1 kHz,
-        1 % at 100 Hz) and SCHED_FIFO at priority 50 where permitted (elsewhere a
-        :class:`RealtimeWarning` says why, and the loop runs under the normal scheduler).
-        Measured on the 2-core development VM at 1 kHz, SCHED_FIFO halves the p99 of
-        ``|dt - period|`` outside stalls (about 160-240 us against 460), because the loop then
-        preempts whatever else runs on its core; the spin brings the p90 lateness from 90 us
-        to 0.1 us. CPU pinning stays opt-in: it needs a core that nothing else is pinned to, and
-        it made no consistent difference there.
+        1 ns timer slack, the GC paused, a 200 us spin finish (about 20 % of one core at 1 kHz,
+        2 % at 100 Hz), a rephase after a tick later than 0.1 period, and SCHED_FIFO at
+        priority 50 where permitted (elsewhere a :class:`RealtimeWarning` says why, and the
+        loop runs under the normal scheduler). Measured on the 2-core development VM at 1 kHz
+        (``benchmarks/bench_loop.py``, medians of 12 runs of 1 s taking turns), the p99 of
+        ``|dt - period|`` excluding stalls is 80 us with this profile, 459 us without
+        SCHED_FIFO (the loop then waits for whatever else runs on its core), 210 us keeping
+        the grid after a late tick (each pause of the process then makes two irregular
+        intervals, the long one and the rest of a period), 253 us with a 100 us spin, and
+        20 us for a loop spinning 90 % of each period; the 200 us spin brings the p90 lateness
+        from 119 us to 0.1 us. CPU pinning stays opt-in: it needs a core that nothing else is
+        pinned to, and it made no consistent difference there.
 
         Parameters
         ----------
@@ -215,6 +243,9 @@ class RealtimeProfile:
             CPUs to pin the loop to, or ``None``.
         fifo_priority : int or None
             SCHED_FIFO priority (1-99), or ``None`` for the normal scheduler.
+        rephase_after : float or None
+            Restart the schedule at a tick later than this fraction of a period, or ``None``
+            to keep the grid.
         strict : bool
             Raise instead of warning when a setting cannot be applied.
 
@@ -228,6 +259,7 @@ class RealtimeProfile:
             cpus=cpus,
             fifo_priority=fifo_priority,
             pause_gc=True,
+            rephase_after=rephase_after,
             strict=strict,
         )
 
@@ -242,6 +274,8 @@ class RealtimeProfile:
         if self.timer_slack_ns is not None:
             parts.append(f"timer slack {self.timer_slack_ns} ns")
         parts.append("GC paused" if self.pause_gc else "GC left on")
+        if self.rephase_after is not None:
+            parts.append(f"rephase after {self.rephase_after:g} period late")
         parts.append(
             "normal scheduler"
             if self.fifo_priority is None

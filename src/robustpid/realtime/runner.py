@@ -78,6 +78,13 @@ def _callable(name: str, fn: object) -> None:
 class LoopRunner:
     """Run a step function at a fixed rate, on absolute deadlines, with the measured dt.
 
+    Tick ``k`` is due at ``t0 + k * period``: the work and the wake-up latency never shift the
+    schedule. A tick a full period or more late serves the latest deadline passed and skips the
+    others (no burst to catch up). With the profile's ``rephase_after`` (set by
+    :meth:`RealtimeProfile.control`), a tick later than that fraction of a period restarts the
+    grid at its wake-up, so that the next tick comes a full period later instead of the rest of
+    one; the loop then trades its phase for regular intervals.
+
     Parameters
     ----------
     rate_hz : float
@@ -221,7 +228,7 @@ class LoopRunner:
         self._collect_request = -1  # a generation asked for by request_collect, or -1
         self._stats: LoopStats | None = None
         self._applied: AppliedProfile | None = None
-        self._counters = (0, 0, 0, 0, 0)
+        self._counters = (0, 0, 0, 0, 0, 0)
         self._first_wake: float | None = None
 
     # ------------------------------------------------------------------ properties
@@ -347,7 +354,8 @@ class LoopRunner:
         ----------
         seconds : float or None
             Run for ``round(seconds * rate_hz)`` deadlines (served or skipped), starting one
-            period after the call; ``None``: until :meth:`stop`, a signal or the watchdog.
+            period after the call (each rephase moves the later ones by the tick's lateness);
+            ``None``: until :meth:`stop`, a signal or the watchdog.
 
         Returns
         -------
@@ -372,7 +380,7 @@ class LoopRunner:
         self._log.clear()
         self._collect_request = -1
         self._work_started = _INF
-        self._counters = (0, 0, 0, 0, 0)
+        self._counters = (0, 0, 0, 0, 0, 0)
         self._first_wake = None
         n_deadlines: float = _INF if duration is None else max(1, round(duration * self._rate_hz))
 
@@ -435,7 +443,7 @@ class LoopRunner:
         return self._stats
 
     def _compute_stats(self, wall_s: float, cpu_s: float) -> LoopStats:
-        ticks, skipped, stalls, overruns, step_overruns = self._counters
+        ticks, skipped, stalls, overruns, step_overruns, rephases = self._counters
         log = self._log
         return loop_stats(
             self._rate_hz,
@@ -447,6 +455,7 @@ class LoopRunner:
             stalls=stalls,
             overruns=overruns,
             step_overruns=step_overruns,
+            rephases=rephases,
             duration_s=wall_s,
             cpu_s=cpu_s,
             first_wake_s=self._first_wake,
@@ -461,6 +470,8 @@ class LoopRunner:
         sleep = self._sleep
         period = self._period
         spin = self._profile.spin_s
+        reph = self._profile.rephase_after
+        rephase_s = _INF if reph is None else reph * period
         step = self._step
         subs = [_Due(fn, every) for fn, every in self._substeps]
         log = self._log
@@ -472,7 +483,7 @@ class LoopRunner:
         collect_every = self._gc_collect_every or 0
         collect_gen = self._gc_generation
         collect = gc.collect
-        ticks = skipped = stalls = overruns = step_overruns = 0
+        ticks = skipped = stalls = overruns = step_overruns = rephases = 0
         prev_w = 0.0
         k = 0
         t0 = clock() + period
@@ -512,6 +523,9 @@ class LoopRunner:
                         k = j
                         deadline = t0 + k * period
                         late = now - deadline
+                if late > rephase_s:  # restart the grid here: the next tick a period after this
+                    t0 = now - k * period
+                    rephases += 1
                 if ticks:
                     dt = now - prev_w
                     if dt > stall_dt:
@@ -560,7 +574,7 @@ class LoopRunner:
         finally:
             log.count = ticks
             log.next_index = i
-            self._counters = (ticks, skipped, stalls, overruns, step_overruns)
+            self._counters = (ticks, skipped, stalls, overruns, step_overruns, rephases)
 
 
 class NaiveLoop:

@@ -16,6 +16,8 @@ All times are recorded in seconds and reported in microseconds (``_us``). The de
   deadline got no tick (``skipped``). The runner then serves the latest deadline passed and
   skips the others instead of bursting to catch up.
 - **step overrun**: a tick whose work (sub-steps and step) lasted longer than one period.
+- **rephase**: a tick after which the schedule restarted, one period from its wake-up, because
+  it woke later than the profile's ``rephase_after`` (see :class:`RealtimeProfile`).
 
 Percentiles interpolate linearly between the closest ranks (numpy's default method).
 """
@@ -221,6 +223,8 @@ class LoopStats:
         ``"watchdog"`` or ``"exception"``.
     notes : tuple of str
         Settings of the profile that could not be applied, the watchdog's finding, etc.
+    rephases : int
+        Ticks after which the schedule restarted (the profile's ``rephase_after``).
     """
 
     rate_hz: float
@@ -242,6 +246,7 @@ class LoopStats:
     stall_s: float = DEFAULT_STALL_S
     stop_reason: str = "completed"
     notes: tuple[str, ...] = field(default=())
+    rephases: int = 0
 
     @property
     def period_s(self) -> float:
@@ -296,12 +301,14 @@ def loop_stats(
     stalls: int,
     overruns: int,
     step_overruns: int,
+    rephases: int = 0,
     duration_s: float,
     cpu_s: float,
     first_wake_s: float | None = None,
     stall_s: float = DEFAULT_STALL_S,
     stop_reason: str = "completed",
     notes: Sequence[str] = (),
+    breaks: Sequence[int] = (),
 ) -> LoopStats:
     """Compute the statistics of a loop from its recorded ticks and counters.
 
@@ -312,7 +319,7 @@ def loop_stats(
     wake_s, lateness_s, work_s : sequence of float
         The recorded ticks, oldest first: wake-up times [s, clock time], lateness [s] (``NaN``
         where undefined, left out) and work durations [s].
-    ticks, skipped, stalls, overruns, step_overruns : int
+    ticks, skipped, stalls, overruns, step_overruns, rephases : int
         The run's counters (see :class:`LoopStats`).
     duration_s : float
         Wall time of the run [s].
@@ -327,6 +334,11 @@ def loop_stats(
         Why the loop ended.
     notes : sequence of str
         Messages to keep with the statistics.
+    breaks : sequence of int
+        For several runs of one loop recorded one after the other: the index in ``wake_s`` of
+        the first tick of each run after the first. No dt is taken across a break, and
+        ``achieved_hz`` is the ticks over the sum of the runs' spans. ``first_wake_s`` then
+        applies to the first run.
 
     Returns
     -------
@@ -337,7 +349,20 @@ def loop_stats(
     if not len(wake_s) == len(lateness_s) == len(work_s):
         raise ValueError("wake_s, lateness_s and work_s must have one value per tick")
     period = 1.0 / rate_hz
-    dts = [b - a for a, b in pairwise(wake_s)]
+    n = len(wake_s)
+    starts = sorted(set(breaks))
+    if any(isinstance(b, bool) or not isinstance(b, int) or not 0 < b < n for b in starts):
+        raise ValueError(f"breaks must be indices of wake_s in 1..{n - 1}, got {list(breaks)!r}")
+    bounds = [0, *starts, n]
+    dts: list[float] = []
+    span = 0.0
+    for lo, hi in pairwise(bounds):
+        run = wake_s[lo:hi]
+        if not run:
+            continue
+        dts.extend(b - a for a, b in pairwise(run))
+        first = run[0] if lo > 0 or first_wake_s is None else first_wake_s
+        span += run[-1] - first
     devs = [abs(d - period) for d in dts]
     stall_dt = period + stall_s
     keep: list[float] = []
@@ -350,9 +375,8 @@ def loop_stats(
             after_stall = False
             continue
         keep.append(dev)
-    first = wake_s[0] if first_wake_s is None and wake_s else first_wake_s
-    span = wake_s[-1] - first if wake_s and first is not None else 0.0
-    achieved = (ticks - 1) / span if ticks >= 2 and span > 0.0 else _NAN
+    intervals = ticks - len(starts) - 1
+    achieved = intervals / span if intervals >= 1 and span > 0.0 else _NAN
     return LoopStats(
         rate_hz=float(rate_hz),
         ticks=ticks,
@@ -373,4 +397,5 @@ def loop_stats(
         stall_s=stall_s,
         stop_reason=stop_reason,
         notes=tuple(notes),
+        rephases=rephases,
     )

@@ -173,7 +173,10 @@ def main(argv: list[str] | None = None) -> int:
             "seconds": args.seconds,
             "rounds": args.rounds,
             "medians": medians,
-            "runs": {name: [s.summary() for s in runs[name]] for name in names},
+            "runs": {
+                name: [{**s.summary(), "rephases": s.rephases} for s in runs[name]]
+                for name in names
+            },
         }
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     return 0

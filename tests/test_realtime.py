@@ -210,15 +210,29 @@ def test_a_tick_late_by_less_than_the_threshold_keeps_the_grid() -> None:
 
 
 def test_rephase_after_an_overrun_serves_the_latest_deadline_then_a_full_period() -> None:
-    # GIVEN the step of tick 2 works 3.5 periods: deadlines 3 and 4 pass, 5 is half a period late
+    # GIVEN the sleep before tick 3 returns 2.5 periods late: deadlines 3 and 4 pass
     clock = FakeClock()
-    step = Recorder(clock, {2: 3.5 * P})
+    clock.late = {3: 2.5 * P}
+    step = Recorder(clock)
     stats = make_runner(clock, step, profile=REPHASE).run(0.010)
     wakes = [(t - step.times[0]) / P for t in step.times]
     # THEN deadlines 3 and 4 are skipped as without rephase, and the grid restarts at 5.5
     assert wakes == pytest.approx([0, 1, 2, 5.5, 6.5, 7.5, 8.5, 9.5], abs=1e-4)
     assert stats.skipped == 2 and stats.overruns == 1 and stats.rephases == 1
     assert stats.ticks + stats.skipped == 10
+
+
+def test_a_step_that_keeps_overrunning_is_not_hidden_by_rephase() -> None:
+    # GIVEN a step that works 1.15 periods at every tick
+    clock = FakeClock()
+    step = Recorder(clock, {n: 1.15 * P for n in range(2000)})
+    stats = make_runner(clock, step, profile=REPHASE).run(1.0)
+    # THEN the grid is kept (the lateness is the step's, not the wait's): the lost deadlines
+    # are counted, and the run ends after its 1000 deadlines, not later
+    assert stats.rephases == 0
+    assert stats.overruns > 100 and stats.skipped > 100
+    assert stats.ticks + stats.skipped == 1000
+    assert step.times[-1] - step.times[0] < 1.0
 
 
 def test_substeps_stay_on_their_every_nth_deadline_after_a_rephase() -> None:
@@ -555,6 +569,13 @@ def test_the_control_profile_spins_and_asks_for_sched_fifo() -> None:
     assert "SCHED_FIFO priority 50" in p.describe()
     assert p.rephase_after == rt.CONTROL_REPHASE_AFTER and default.rephase_after is None
     assert "rephase after 0.1 period" in p.describe() and "rephase" not in default.describe()
+    # a spin too short to catch ordinary wake-ups gets no rephase unless asked for
+    assert RealtimeProfile.control(spin_s=0.0).rephase_after is None
+    assert RealtimeProfile.control(spin_s=50e-6).rephase_after is None
+    assert RealtimeProfile.control(spin_s=0.0, rephase_after=0.3).rephase_after == 0.3
+    assert RealtimeProfile.control(rephase_after=None).rephase_after is None
+    with pytest.raises(ValueError):
+        RealtimeProfile.control(rephase_after="sometimes")  # type: ignore[arg-type]
 
 
 # ---------------------------------------------------------------------- statistics
@@ -653,29 +674,141 @@ def test_loop_check_interleaves_the_loops_in_blocks_and_measures_the_floor() -> 
         mp.setattr(LoopRunner, "run", spy("runner", real_run[0]))
         mp.setattr(NaiveLoop, "run", spy("naive", real_run[1]))
         result = rt.loop_check(
-            RATE, 0.02, profile=OFF, block_s=0.005, clock=clock, sleep=clock.sleep
+            RATE,
+            0.2,
+            profile=OFF,
+            block_s=0.05,
+            clock=clock,
+            sleep=clock.sleep,
+            cpu_clock=lambda: 0.0,
         )
-    # THEN the loops take turns, 4 blocks of 5 ms each
-    assert order == [("runner", 0.005), ("naive", 0.005), ("floor", 0.005)] * 4
+    # THEN the loops take turns, 4 blocks of 50 ms each
+    assert order == [("runner", 0.05), ("naive", 0.05), ("floor", 0.05)] * 4
     assert result.blocks == 4
     assert result.floor is not None and result.floor_dt_s
     for stats, dts in (
         (result.runner, result.runner_dt_s),
         (result.floor, result.floor_dt_s),
     ):
-        # each served its 20 deadlines; no dt spans the other loops' blocks
-        assert stats.ticks == 20 and stats.dt.n == len(dts) == 16
+        # each served its 200 deadlines; no dt spans the other loops' blocks
+        assert stats.ticks == 200 and stats.dt.n == len(dts) == 196
         assert max(dts) < 1.5 * P
-    assert result.floor.cpu_percent >= 0.0
+        assert stats.achieved_hz == pytest.approx(RATE, rel=1e-3)
+    assert result.floor.cpu_percent == 0.0  # the injected CPU clock
     assert set(result.to_json()) == {"rate_hz", "seconds", "runner", "naive", "floor"}
     report = rt.format_loop_check(result)
     assert "floor" in report.splitlines()[5] and "spinning 90%" in report
     # WHEN the floor is not asked for THEN the JSON is the four keys of the issue
     clock = FakeClock()
     plain = rt.loop_check(RATE, 0.004, profile=OFF, floor=False, clock=clock, sleep=clock.sleep)
-    assert plain.floor is None
+    assert plain.floor is None and plain.blocks == 1
     assert list(plain.to_json()) == ["rate_hz", "seconds", "runner", "naive"]
     assert "floor" not in rt.format_loop_check(plain)
+
+
+def test_loop_check_shares_whole_deadlines_out_and_keeps_50_periods_a_block() -> None:
+    # 2.5 s at 1 kHz in 1 s blocks: 3 blocks, and 2500 deadlines in all (not 3 x 833)
+    clock = FakeClock()
+    r = rt.loop_check(RATE, 2.5, profile=OFF, floor=False, clock=clock, sleep=clock.sleep)
+    assert r.blocks == 3 and r.runner.ticks + r.runner.skipped == 2500
+    # at 1 Hz a block would hold one tick: 10 s is one block, and its 9 intervals are measured
+    clock = FakeClock()
+    slow = rt.loop_check(1.0, 10.0, profile=OFF, floor=False, clock=clock, sleep=clock.sleep)
+    assert slow.blocks == 1 and slow.runner.dt.n == 9
+    assert slow.runner.dt.p50 == pytest.approx(1e6, abs=1.0)
+    for bad in (0.0, math.nan, True):
+        with pytest.raises((TypeError, ValueError)):
+            rt.loop_check(RATE, 1.0, profile=OFF, block_s=bad)  # type: ignore[arg-type]
+
+
+class BlockLoop:
+    """A loop that replays prepared runs: (first wake, ticks, counters of loop_stats)."""
+
+    def __init__(self, runs: list[tuple[float, int, dict[str, object]]]) -> None:
+        self.runs = iter(runs)
+        self.log = TickLog(1000)
+
+    def run(self, seconds: float) -> rt.LoopStats:
+        start, n, counters = next(self.runs)
+        self.log.clear()
+        for k in range(n):
+            self.log.append(start + k * P, 0.0, 1e-5)
+        base: dict[str, object] = dict(
+            skipped=0, stalls=0, overruns=0, step_overruns=0, duration_s=n * P, cpu_s=0.0
+        )
+        base.update(counters)
+        log = self.log
+        return loop_stats(RATE, log.wake_s(), log.lateness_s(), log.work_s(), ticks=n, **base)  # type: ignore[arg-type]
+
+
+def test_blocks_sum_the_counters_and_keep_the_most_recent_window() -> None:
+    from robustpid.realtime.check import _Blocks
+
+    loop = BlockLoop(
+        [
+            (0.0, 10, dict(overruns=1, rephases=2, cpu_s=0.002, notes=("x",))),
+            (5.0, 10, dict(stalls=1, skipped=3, cpu_s=0.001, notes=("x", "y"))),
+            (9.0, 10, dict(step_overruns=1, stop_reason="watchdog")),
+        ]
+    )
+    blocks = _Blocks(RATE, loop, window=15)
+    for _ in range(3):
+        blocks.run(0.01)
+    s = blocks.stats()
+    # counters over every block
+    assert (s.ticks, s.skipped, s.stalls, s.overruns, s.step_overruns, s.rephases) == (
+        30,
+        3,
+        1,
+        1,
+        1,
+        2,
+    )
+    assert s.cpu_percent == pytest.approx(100.0 * 0.003 / 0.03)
+    assert s.stop_reason == "watchdog" and s.notes == ("x", "y")
+    assert s.achieved_hz == pytest.approx(RATE)
+    # the distributions from the last blocks that hold the window: the first block is dropped
+    assert s.window_ticks == 20 and s.dt.n == 18 and len(blocks.dt_s()) == 18
+    assert s.dev.max == pytest.approx(0.0, abs=1e-3)  # and no dt across 5 s or 4 s gaps
+
+
+def test_a_stall_at_the_end_of_a_block_does_not_drop_a_tick_of_the_next() -> None:
+    # block 1 ends with a 7 ms stall; block 2 starts with a 300 us deviation
+    wake = [0.0, P, 2 * P, 9 * P, 100.0, 100.0 + P + 300e-6, 100.0 + 2 * P]
+    zeros = [0.0] * len(wake)
+    s = loop_stats(
+        RATE,
+        wake,
+        zeros,
+        zeros,
+        ticks=7,
+        skipped=0,
+        stalls=1,
+        overruns=1,
+        step_overruns=0,
+        duration_s=0.01,
+        cpu_s=0.0,
+        breaks=[4],
+    )
+    # kept: the two on-grid dts of block 1 and both of block 2
+    assert s.dev_excl_stalls.n == 4
+    assert s.dev_excl_stalls.max == pytest.approx(300.0, abs=0.1)
+
+
+@pytest.mark.parametrize(("signame", "at_sleep"), [("SIGTERM", 70), ("SIGINT", 5)])
+def test_a_signal_in_any_block_ends_loop_check_with_keyboard_interrupt(
+    signame: str, at_sleep: int
+) -> None:
+    # sleep 70 falls in the first naive block (no handler of its own), 5 in the first runner block
+    sig = getattr(signal, signame)
+    clock = HookedClock(at_sleep, lambda: os.kill(os.getpid(), sig))
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(KeyboardInterrupt):
+        rt.loop_check(
+            RATE, 0.2, profile=OFF, floor=False, block_s=0.05, clock=clock, sleep=clock.sleep
+        )
+    assert signal.getsignal(signal.SIGTERM) is before
+    assert len(clock.sleeps) <= at_sleep + 2  # it stopped there, not after all the blocks
 
 
 def _stats_with_p99(dev_us: float) -> rt.LoopStats:
@@ -798,6 +931,7 @@ def test_bad_settings_are_refused(kwargs: dict[str, object]) -> None:
         {"rephase_after": math.inf},
         {"rephase_after": True},
         {"rephase_after": "0.1"},
+        {"rephase_after": 1.0},
     ],
 )
 def test_bad_profiles_are_refused(kwargs: dict[str, object]) -> None:

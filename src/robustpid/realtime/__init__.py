@@ -16,6 +16,7 @@ The only layer of robustpid that reads a clock. Standard library only (the optio
 from robustpid.realtime.check import (
     BLOCK_S,
     FLOOR_SPIN_FRACTION,
+    MIN_BLOCK_PERIODS,
     LoopCheckResult,
     format_loop_check,
     loop_check,
@@ -25,6 +26,7 @@ from robustpid.realtime.check import (
 from robustpid.realtime.profile import (
     CONTROL_FIFO_PRIORITY,
     CONTROL_REPHASE_AFTER,
+    CONTROL_REPHASE_MIN_SPIN_S,
     CONTROL_SPIN_S,
     AppliedProfile,
     RealtimeError,
@@ -49,10 +51,12 @@ __all__ = [
     "BLOCK_S",
     "CONTROL_FIFO_PRIORITY",
     "CONTROL_REPHASE_AFTER",
+    "CONTROL_REPHASE_MIN_SPIN_S",
     "CONTROL_SPIN_S",
     "DEFAULT_STALL_S",
     "FAILSAFE_REASONS",
     "FLOOR_SPIN_FRACTION",
+    "MIN_BLOCK_PERIODS",
     "AppliedProfile",
     "Distribution",
     "LoopCheckResult",

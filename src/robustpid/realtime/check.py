@@ -1,28 +1,36 @@
-"""``loop-check``: a PID in the runner beside a naive ``time.sleep`` loop, measured in one run.
+"""``loop-check``: a PID in the runner, in a naive ``time.sleep`` loop and in the floor.
 
-The step of both loops is the same work: a :class:`robustpid.PID` holding a simulated
+The step of every loop is the same work: a :class:`robustpid.PID` holding a simulated
 first-order plant (``tau dy/dt = K u - y``, integrated exactly over the measured dt) at its
-setpoint. The runner runs first with the real-time profile, then the naive loop
-``step(dt); time.sleep(period)`` with nothing applied, each for the same number of seconds.
+setpoint. The runner runs with the real-time profile; the naive loop is
+``step(dt); time.sleep(period)`` with nothing applied; the floor is the runner spinning most of
+each period. They take turns in blocks of about a second, each for the same total time.
 """
 
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
+from array import array
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from itertools import pairwise
+from types import FrameType
 from typing import Any, Protocol
 
 from robustpid.pid import PID
 from robustpid.realtime.profile import RealtimeProfile
-from robustpid.realtime.runner import LoopRunner, NaiveLoop
+from robustpid.realtime.runner import LoopRunner, NaiveLoop, _seconds
 from robustpid.realtime.stats import LoopStats, TickLog, loop_stats
 
 __all__ = [
     "BLOCK_S",
     "FLOOR_SPIN_FRACTION",
     "GOALS",
+    "MIN_BLOCK_PERIODS",
     "LoopCheckResult",
     "format_loop_check",
     "loop_check",
@@ -79,11 +87,15 @@ def pid_plant_step(setpoint: float = 1.0) -> tuple[Callable[[float], float], PID
     return step, pid
 
 
-#: The spin finish of the floor loop, as a fraction of the period: it sleeps the rest, so a
-#: SCHED_FIFO loop leaves the kernel's real-time throttling (5 % of each second) alone.
+#: The spin finish of the floor loop, as a fraction of the period: it sleeps the rest, so that
+#: a SCHED_FIFO loop whose work takes under 5 % of the period stays clear of the kernel's
+#: real-time throttling (``sched_rt_runtime_us``: 95 % of each second). At rates of several kHz
+#: the work alone fills that margin: the throttled 50 ms then show as stalls.
 FLOOR_SPIN_FRACTION = 0.9
 #: The length of the blocks in which loop-check interleaves its loops [s].
 BLOCK_S = 1.0
+#: The fewest periods in a block: at low rates the blocks grow and are fewer.
+MIN_BLOCK_PERIODS = 50
 
 
 @dataclass(frozen=True)
@@ -154,56 +166,87 @@ class _Loop(Protocol):
 
 
 class _Blocks:
-    """The blocks one loop ran in, and their statistics taken together."""
+    """The blocks one loop ran in, and their statistics taken together.
 
-    def __init__(self, rate_hz: float, loop: _Loop) -> None:
+    The counters cover every block; the distributions the most recent blocks that hold
+    ``window`` ticks (like the runner's own log), kept as arrays of floats.
+    """
+
+    def __init__(self, rate_hz: float, loop: _Loop, window: int = 100_000) -> None:
         self.rate_hz = rate_hz
         self.loop = loop
+        self.window = window
         self.parts: list[LoopStats] = []
-        self.wake: list[float] = []
-        self.late: list[float] = []
-        self.work: list[float] = []
-        self.breaks: list[int] = []
-        self.dt: list[float] = []
+        self.kept: deque[tuple[array[float], array[float], array[float]]] = deque()
+        self.kept_ticks = 0
 
     def run(self, seconds: float) -> LoopStats:
         stats = self.loop.run(seconds)
-        log = self.loop.log
-        if self.wake and len(log):
-            self.breaks.append(len(self.wake))
-        self.wake += log.wake_s()
-        self.late += log.lateness_s()
-        self.work += log.work_s()
-        self.dt += log.dt_s()
         self.parts.append(stats)
+        log = self.loop.log
+        if len(log):
+            block = (
+                array("d", log.wake_s()),
+                array("d", log.lateness_s()),
+                array("d", log.work_s()),
+            )
+            self.kept.append(block)
+            self.kept_ticks += len(block[0])
+            while len(self.kept) > 1 and self.kept_ticks - len(self.kept[0][0]) >= self.window:
+                self.kept_ticks -= len(self.kept.popleft()[0])
         return stats
+
+    def dt_s(self) -> tuple[float, ...]:
+        """The measured dt of the kept blocks, none across two blocks [s]."""
+        return tuple(b - a for wake, _, _ in self.kept for a, b in pairwise(wake))
 
     def stats(self) -> LoopStats:
         parts = self.parts
         notes: list[str] = []
         for p in parts:
             notes += [n for n in p.notes if n not in notes]
-        duration = math.fsum(p.duration_s for p in parts)
-        cpu = math.fsum(p.cpu_percent * p.duration_s / 100.0 for p in parts)
         stopped = [p.stop_reason for p in parts if p.stop_reason != "completed"]
-        return loop_stats(
+        wake: list[float] = []
+        late: list[float] = []
+        work: list[float] = []
+        breaks: list[int] = []
+        for w, lt, wk in self.kept:
+            if wake:
+                breaks.append(len(wake))
+            wake.extend(w)
+            late.extend(lt)
+            work.extend(wk)
+        stats = loop_stats(
             self.rate_hz,
-            self.wake,
-            self.late,
-            self.work,
+            wake,
+            late,
+            work,
             ticks=sum(p.ticks for p in parts),
             skipped=sum(p.skipped for p in parts),
             stalls=sum(p.stalls for p in parts),
             overruns=sum(p.overruns for p in parts),
             step_overruns=sum(p.step_overruns for p in parts),
             rephases=sum(p.rephases for p in parts),
-            duration_s=duration,
-            cpu_s=cpu,
+            duration_s=math.fsum(p.duration_s for p in parts),
+            cpu_s=math.fsum(p.cpu_percent * p.duration_s / 100.0 for p in parts),
             stall_s=parts[0].stall_s,
             stop_reason=stopped[0] if stopped else "completed",
             notes=notes,
-            breaks=[b for b in self.breaks if 0 < b < len(self.wake)],
+            breaks=breaks,
         )
+        # the rate from each block's own figure: a block's log may hold only its last ticks
+        intervals = 0
+        span = 0.0
+        for p in parts:
+            if p.ticks >= 2 and math.isfinite(p.achieved_hz) and p.achieved_hz > 0.0:
+                intervals += p.ticks - 1
+                span += (p.ticks - 1) / p.achieved_hz
+        achieved = intervals / span if span > 0.0 else math.nan
+        return replace(stats, achieved_hz=achieved, served_fraction=achieved / self.rate_hz)
+
+
+def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
 def loop_check(
@@ -215,16 +258,19 @@ def loop_check(
     block_s: float = BLOCK_S,
     clock: Callable[[], float] = time.perf_counter,
     sleep: Callable[[float], object] = time.sleep,
+    cpu_clock: Callable[[], float] = time.process_time,
 ) -> LoopCheckResult:
-    """Measure the runner, the naive loop and the floor on this machine, interleaved.
+    """Measure the runner, the naive loop and the floor on this machine, taking turns.
 
-    The loops take turns in blocks of ``block_s`` until each has run ``seconds``, so all of
-    them meet the same spells of host noise (on a shared virtual machine these come and go over
-    seconds to minutes, and measuring one loop after the other compares the spells, not the
-    loops). The floor is the runner with a spin finish of :data:`FLOOR_SPIN_FRACTION` of the
-    period: it absorbs any late wake-up from sleep, so what it still shows is the time the
-    process was not running at all, which no loop can remove. Each block applies and restores
-    the profile, and no dt is taken across blocks.
+    The loops take turns in blocks of ``block_s`` (at least :data:`MIN_BLOCK_PERIODS` periods)
+    until each has run ``seconds``, so that all of them meet the same spells of host noise (on a
+    shared virtual machine these come and go over seconds to minutes, and measuring one loop
+    after the other compares the spells, not the loops). The floor is the runner with a spin
+    finish of :data:`FLOOR_SPIN_FRACTION` of the period (or the runner's own, if longer): it
+    absorbs any late wake-up from sleep, so what it still shows is the time the process was not
+    running at all. Each block applies and restores the profile, and no dt is taken across two
+    blocks. SIGINT and SIGTERM end the measurement between the blocks too (as
+    ``KeyboardInterrupt``); a runner block stopped otherwise (the watchdog) ends it early.
 
     Parameters
     ----------
@@ -240,8 +286,8 @@ def loop_check(
         runs).
     block_s : float
         The length of a block [s], > 0.
-    clock, sleep : callable
-        The clock [s] and sleep of the loops.
+    clock, sleep, cpu_clock : callable
+        The clock [s], sleep and process CPU time [s] of the loops.
 
     Returns
     -------
@@ -250,49 +296,83 @@ def loop_check(
     Raises
     ------
     KeyboardInterrupt
-        When SIGINT or SIGTERM ended the runner or the floor (the measurement stops there).
+        When SIGINT or SIGTERM arrived (the measurement stops there).
     """
     if profile is None:
         profile = RealtimeProfile.control()
-    duration = float(seconds)
-    if not (math.isfinite(duration) and duration > 0.0):
-        raise ValueError(f"seconds must be finite and > 0, got {seconds!r}")
+    duration = _seconds(seconds)
+    if duration is None:
+        raise ValueError("loop_check needs seconds")
+    if isinstance(block_s, bool) or not isinstance(block_s, (int, float)):
+        raise TypeError(f"block_s must be a number of seconds, got {block_s!r}")
     if not (math.isfinite(block_s) and block_s > 0.0):
         raise ValueError(f"block_s must be finite and > 0, got {block_s!r}")
+    rate = float(rate_hz)
     runner_step, _ = pid_plant_step()
     runner = _Blocks(
-        rate_hz, LoopRunner(rate_hz, runner_step, profile=profile, clock=clock, sleep=sleep)
+        rate,
+        LoopRunner(
+            rate,
+            runner_step,
+            profile=profile,
+            clock=clock,
+            sleep=sleep,
+            cpu_clock=cpu_clock,
+        ),
     )
     naive_step, _ = pid_plant_step()
-    naive = _Blocks(rate_hz, NaiveLoop(rate_hz, naive_step, clock=clock, sleep=sleep))
+    naive = _Blocks(
+        rate, NaiveLoop(rate, naive_step, clock=clock, sleep=sleep, cpu_clock=cpu_clock)
+    )
     loops = [runner, naive]
     floor_loop: _Blocks | None = None
     if floor:
         floor_step, _ = pid_plant_step()
-        floor_profile = replace(profile, spin_s=FLOOR_SPIN_FRACTION / rate_hz)
+        floor_spin = max(profile.spin_s, FLOOR_SPIN_FRACTION / rate)
+        floor_profile = replace(profile, spin_s=floor_spin)
         floor_loop = _Blocks(
-            rate_hz,
-            LoopRunner(rate_hz, floor_step, profile=floor_profile, clock=clock, sleep=sleep),
+            rate,
+            LoopRunner(
+                rate,
+                floor_step,
+                profile=floor_profile,
+                clock=clock,
+                sleep=sleep,
+                cpu_clock=cpu_clock,
+            ),
         )
         loops.append(floor_loop)
-    n_blocks = max(1, math.ceil(duration / block_s - 1e-9))
-    length = duration / n_blocks
-    for _ in range(n_blocks):
-        for loop in loops:
-            stats = loop.run(length)
-            if stats.stop_reason in ("SIGINT", "SIGTERM"):
-                raise KeyboardInterrupt(stats.stop_reason)
+    # whole deadlines, shared out between blocks of at least MIN_BLOCK_PERIODS periods
+    n_deadlines = max(1, round(duration * rate))
+    n_blocks = max(1, min(math.ceil(duration / block_s - 1e-9), n_deadlines // MIN_BLOCK_PERIODS))
+    per_block = [n_deadlines // n_blocks + (b < n_deadlines % n_blocks) for b in range(n_blocks)]
+    old_term = None
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "SIGTERM"):
+        old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        for count in per_block:
+            stopped = False
+            for loop in loops:
+                stats = loop.run(count / rate)
+                if stats.stop_reason in ("SIGINT", "SIGTERM"):
+                    raise KeyboardInterrupt(stats.stop_reason)
+                stopped = stopped or stats.stop_reason != "completed"
+            if stopped:
+                break
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
     return LoopCheckResult(
-        rate_hz=float(rate_hz),
+        rate_hz=rate,
         seconds=duration,
         profile=profile,
         runner=runner.stats(),
         naive=naive.stats(),
-        runner_dt_s=tuple(runner.dt),
-        naive_dt_s=tuple(naive.dt),
+        runner_dt_s=runner.dt_s(),
+        naive_dt_s=naive.dt_s(),
         floor=None if floor_loop is None else floor_loop.stats(),
-        floor_dt_s=() if floor_loop is None else tuple(floor_loop.dt),
-        blocks=n_blocks,
+        floor_dt_s=() if floor_loop is None else floor_loop.dt_s(),
+        blocks=len(runner.parts),
     )
 
 
@@ -374,11 +454,16 @@ def format_loop_check(result: LoopCheckResult) -> str:
     lines += ["", line(head)]
     lines += [line(x) for x in rows]
     f = result.floor
-    if f is not None and not met["dev_p99_excl_stalls_us"]:
+    if (
+        f is not None
+        and not met["dev_p99_excl_stalls_us"]
+        and not math.isnan(f.dev_excl_stalls.p99)
+    ):
         if not result.goals_met(f)["dev_p99_excl_stalls_us"]:
             lines.append(
-                "note: the floor misses the p99 goal too: in this run the host paused the "
-                "process more often than 1 tick in 100, whatever the loop does"
+                "note: the floor misses the p99 goal too: the process was not running for more "
+                "than 1 tick in 100 (the host paused it or, without SCHED_FIFO, other tasks ran), "
+                "and no way of waiting does better"
             )
         else:
             lines.append(
@@ -391,7 +476,7 @@ def format_loop_check(result: LoopCheckResult) -> str:
 
 
 def plot_dt_histogram(result: LoopCheckResult, path: str) -> None:
-    """Write a histogram of the measured dt of both loops to an image file.
+    """Write a histogram of the measured dt of the loops to an image file.
 
     Needs matplotlib (``pip install 'robustpid[plot]'``), imported here only.
 

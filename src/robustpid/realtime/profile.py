@@ -22,10 +22,12 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import TracebackType
+from typing import Literal
 
 __all__ = [
     "CONTROL_FIFO_PRIORITY",
     "CONTROL_REPHASE_AFTER",
+    "CONTROL_REPHASE_MIN_SPIN_S",
     "CONTROL_SPIN_S",
     "AppliedProfile",
     "RealtimeError",
@@ -50,6 +52,9 @@ CONTROL_FIFO_PRIORITY = 50
 #: The rephase threshold of :meth:`RealtimeProfile.control` [periods]: with the spin finish a
 #: tick is on time, so one later than a tenth of a period was held up by a pause of the process.
 CONTROL_REPHASE_AFTER = 0.1
+#: The shortest spin finish with which :meth:`RealtimeProfile.control` rephases [s]: a shorter
+#: one leaves ordinary wake-ups late enough to rephase.
+CONTROL_REPHASE_MIN_SPIN_S = 100e-6
 
 
 class RealtimeError(OSError):
@@ -157,8 +162,11 @@ class RealtimeProfile:
         controlled collection (``gc_collect_every=``) if the step makes cyclic garbage.
     rephase_after : float or None
         Restart the schedule at a tick that wakes more than this fraction of a period after
-        its deadline (> 0), so that the next tick comes one full period after it instead of
-        at the next deadline of the old grid; ``None`` keeps every deadline on the grid.
+        its deadline (in (0, 1)), so that the next tick comes one full period after it instead
+        of at the next deadline of the old grid; ``None`` keeps every deadline on the grid. Only
+        a late wake-up rephases, not a tick delayed by the previous step's work. It needs a
+        spin finish longer than the sleep's ordinary overshoot (50-130 us here): without one,
+        every tick would be late enough to rephase and the loop would drift like a naive one.
         After a pause of the process (a hypervisor stall, an interrupt storm) the grid gives
         two irregular intervals, the long one and then the rest of a period; rephasing leaves
         only the long one. The price is phase: each rephase moves the grid later by the
@@ -201,8 +209,8 @@ class RealtimeProfile:
         if reph is not None:
             if isinstance(reph, bool) or not isinstance(reph, (int, float)):
                 raise TypeError(f"rephase_after must be a number of periods or None, got {reph!r}")
-            if not (math.isfinite(reph) and reph > 0.0):
-                raise ValueError(f"rephase_after must be finite and > 0 [periods], got {reph!r}")
+            if not 0.0 < reph < 1.0:  # a tick a period late serves a later deadline first
+                raise ValueError(f"rephase_after must be in (0, 1) [periods], got {reph!r}")
             object.__setattr__(self, "rephase_after", float(reph))
         prio = self.fifo_priority
         if prio is not None and (isinstance(prio, bool) or not isinstance(prio, int)):
@@ -217,7 +225,7 @@ class RealtimeProfile:
         spin_s: float = CONTROL_SPIN_S,
         cpus: tuple[int, ...] | None = None,
         fifo_priority: int | None = CONTROL_FIFO_PRIORITY,
-        rephase_after: float | None = CONTROL_REPHASE_AFTER,
+        rephase_after: float | Literal["auto"] | None = "auto",
         strict: bool = False,
     ) -> RealtimeProfile:
         """The profile recommended for control loops, and the default of ``loop-check``.
@@ -233,7 +241,9 @@ class RealtimeProfile:
         intervals, the long one and the rest of a period), 253 us with a 100 us spin, and
         20 us for a loop spinning 90 % of each period; the 200 us spin brings the p90 lateness
         from 119 us to 0.1 us. CPU pinning stays opt-in: it needs a core that nothing else is
-        pinned to, and it made no consistent difference there.
+        pinned to, and it made no consistent difference there. At rates above about 2 kHz the
+        200 us spin is most of the period: pass a shorter one, since a SCHED_FIFO loop that
+        spins through its whole period is throttled by the kernel (50 ms in every second).
 
         Parameters
         ----------
@@ -243,9 +253,10 @@ class RealtimeProfile:
             CPUs to pin the loop to, or ``None``.
         fifo_priority : int or None
             SCHED_FIFO priority (1-99), or ``None`` for the normal scheduler.
-        rephase_after : float or None
+        rephase_after : float, None or "auto"
             Restart the schedule at a tick later than this fraction of a period, or ``None``
-            to keep the grid.
+            to keep the grid; ``"auto"``: :data:`CONTROL_REPHASE_AFTER` with a spin finish of
+            at least :data:`CONTROL_REPHASE_MIN_SPIN_S`, else ``None``.
         strict : bool
             Raise instead of warning when a setting cannot be applied.
 
@@ -253,6 +264,13 @@ class RealtimeProfile:
         -------
         RealtimeProfile
         """
+        if isinstance(rephase_after, str):
+            if rephase_after != "auto":
+                raise ValueError(
+                    f'rephase_after must be a number, None or "auto", got {rephase_after!r}'
+                )
+            spun = isinstance(spin_s, (int, float)) and spin_s >= CONTROL_REPHASE_MIN_SPIN_S
+            rephase_after = CONTROL_REPHASE_AFTER if spun else None
         return cls(
             spin_s=spin_s,
             timer_slack_ns=1,

@@ -81,9 +81,11 @@ class LoopRunner:
     Tick ``k`` is due at ``t0 + k * period``: the work and the wake-up latency never shift the
     schedule. A tick a full period or more late serves the latest deadline passed and skips the
     others (no burst to catch up). With the profile's ``rephase_after`` (set by
-    :meth:`RealtimeProfile.control`), a tick later than that fraction of a period restarts the
-    grid at its wake-up, so that the next tick comes a full period later instead of the rest of
-    one; the loop then trades its phase for regular intervals.
+    :meth:`RealtimeProfile.control`), a tick that woke later than that fraction of a period
+    restarts the grid at its wake-up, so that the next tick comes a full period later instead of
+    the rest of one; the loop then trades its phase for regular intervals. Only a late wake-up
+    rephases: when the previous tick's work ran past the deadline the grid is kept, so a step
+    that is too slow shows as overruns and skipped deadlines, never as a slower loop.
 
     Parameters
     ----------
@@ -491,6 +493,7 @@ class LoopRunner:
             while self._running:
                 deadline = t0 + k * period
                 now = clock()
+                on_time = now < deadline  # then any lateness is the wait's, not the last step's
                 if now < deadline - spin:
                     wait = deadline - spin - now
                     if wait > _LONG_WAIT_S:
@@ -523,7 +526,7 @@ class LoopRunner:
                         k = j
                         deadline = t0 + k * period
                         late = now - deadline
-                if late > rephase_s:  # restart the grid here: the next tick a period after this
+                if late > rephase_s and on_time:  # restart the grid: the next tick a period on
                     t0 = now - k * period
                     rephases += 1
                 if ticks:

@@ -198,7 +198,8 @@ class LoopStats:
     skipped : int
         Deadlines that got no tick.
     achieved_hz : float
-        Ticks per second between the first and last wake-up [Hz].
+        Ticks per second between the first and last wake-up [Hz] (for several runs taken
+        together, their intervals over the sum of their spans).
     served_fraction : float
         ``achieved_hz / rate_hz``.
     duration_s : float
@@ -354,27 +355,27 @@ def loop_stats(
     if any(isinstance(b, bool) or not isinstance(b, int) or not 0 < b < n for b in starts):
         raise ValueError(f"breaks must be indices of wake_s in 1..{n - 1}, got {list(breaks)!r}")
     bounds = [0, *starts, n]
+    stall_dt = period + stall_s
     dts: list[float] = []
+    keep: list[float] = []  # |dt - period| of the ticks that are not a stall or right after one
     span = 0.0
     for lo, hi in pairwise(bounds):
         run = wake_s[lo:hi]
         if not run:
             continue
-        dts.extend(b - a for a, b in pairwise(run))
         first = run[0] if lo > 0 or first_wake_s is None else first_wake_s
         span += run[-1] - first
+        after_stall = False  # a stall does not reach into the next run
+        for a, b in pairwise(run):
+            d = b - a
+            dts.append(d)
+            if d > stall_dt:
+                after_stall = True  # this tick and the next are left out
+            elif after_stall:
+                after_stall = False
+            else:
+                keep.append(abs(d - period))
     devs = [abs(d - period) for d in dts]
-    stall_dt = period + stall_s
-    keep: list[float] = []
-    after_stall = False
-    for d, dev in zip(dts, devs, strict=True):
-        if d > stall_dt:
-            after_stall = True  # this tick and the next are left out
-            continue
-        if after_stall:
-            after_stall = False
-            continue
-        keep.append(dev)
     intervals = ticks - len(starts) - 1
     achieved = intervals / span if intervals >= 1 and span > 0.0 else _NAN
     return LoopStats(

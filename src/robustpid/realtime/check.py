@@ -116,7 +116,8 @@ class LoopCheckResult:
         Their measured dt, tick by tick [s] (for the histogram).
     floor : LoopStats or None
         The floor: the same runner spinning :data:`FLOOR_SPIN_FRACTION` of each period, so
-        that only the pauses of the process remain (``None``: not measured).
+        that only the pauses of the process remain (``None``: not measured). A reference, not
+        a bound: on a shared host a virtual CPU that spins may be preempted more.
     floor_dt_s : tuple of float
         Its measured dt [s].
     blocks : int
@@ -448,8 +449,8 @@ def format_loop_check(result: LoopCheckResult) -> str:
     ]
     if result.floor is not None:
         lines.append(
-            f"floor:  the runner spinning {FLOOR_SPIN_FRACTION:.0%} of each period: what is left "
-            "is the time the process did not run"
+            f"floor:  the runner spinning {FLOOR_SPIN_FRACTION:.0%} of each period: no late "
+            "wake-up from sleep, only the time the process did not run"
         )
     lines += ["", line(head)]
     lines += [line(x) for x in rows]
@@ -461,9 +462,9 @@ def format_loop_check(result: LoopCheckResult) -> str:
     ):
         if not result.goals_met(f)["dev_p99_excl_stalls_us"]:
             lines.append(
-                "note: the floor misses the p99 goal too: the process was not running for more "
-                "than 1 tick in 100 (the host paused it or, without SCHED_FIFO, other tasks ran), "
-                "and no way of waiting does better"
+                "note: the floor misses the p99 goal too: in this run the process was paused "
+                "(by the host or, without SCHED_FIFO, by other tasks) in more than 1 tick in 100, "
+                "and spinning through the period did not help"
             )
         else:
             lines.append(
@@ -516,6 +517,9 @@ def plot_dt_histogram(result: LoopCheckResult, path: str) -> None:
     ax.set_yscale("log")
     ax.set_xlabel(f"measured dt [us] (the last bin holds everything above {top:,.0f} us)")
     ax.set_ylabel("ticks")
-    ax.set_title(f"loop-check at {result.rate_hz:g} Hz, {result.seconds:g} s each")
+    ax.set_title(
+        f"loop-check at {result.rate_hz:g} Hz, {result.seconds:g} s each, "
+        f"taking turns in {result.blocks} block{'s' if result.blocks > 1 else ''}"
+    )
     ax.legend()
     fig.savefig(path)

@@ -234,16 +234,16 @@ class RealtimeProfile:
         2 % at 100 Hz), a rephase after a tick later than 0.1 period, and SCHED_FIFO at
         priority 50 where permitted (elsewhere a :class:`RealtimeWarning` says why, and the
         loop runs under the normal scheduler). Measured on the 2-core development VM at 1 kHz
-        (``benchmarks/bench_loop.py``, medians of 12 runs of 1 s taking turns), the p99 of
-        ``|dt - period|`` excluding stalls is 80 us with this profile, 459 us without
-        SCHED_FIFO (the loop then waits for whatever else runs on its core), 210 us keeping
-        the grid after a late tick (each pause of the process then makes two irregular
-        intervals, the long one and the rest of a period), 253 us with a 100 us spin, and
-        20 us for a loop spinning 90 % of each period; the 200 us spin brings the p90 lateness
-        from 119 us to 0.1 us. CPU pinning stays opt-in: it needs a core that nothing else is
-        pinned to, and it made no consistent difference there. At rates above about 2 kHz the
-        200 us spin is most of the period: pass a shorter one, since a SCHED_FIFO loop that
-        spins through its whole period is throttled by the kernel (50 ms in every second).
+        (``benchmarks/bench_loop.py``, medians of 12 runs of 1 s taking turns; two runs of
+        it), the p99 of ``|dt - period|`` excluding stalls is 78-80 us with this profile,
+        151-210 us keeping the grid after a late tick (each pause of the process then makes
+        two irregular intervals, the long one and the rest of a period), 129-253 us with a
+        100 us spin, and 81-459 us without SCHED_FIFO (the loop then waits for whatever else
+        runs on its core); the 200 us spin brings the p90 lateness from 118 us to 0.1 us.
+        CPU pinning stays opt-in: it needs a core that nothing else is pinned to, and it made
+        no consistent difference there. At rates above about 2 kHz the 200 us spin is most of
+        the period: pass a shorter one, since a SCHED_FIFO loop that spins through its whole
+        period is throttled by the kernel (50 ms in every second).
 
         Parameters
         ----------

@@ -572,6 +572,7 @@ def test_the_control_profile_spins_and_asks_for_sched_fifo() -> None:
     # a spin too short to catch ordinary wake-ups gets no rephase unless asked for
     assert RealtimeProfile.control(spin_s=0.0).rephase_after is None
     assert RealtimeProfile.control(spin_s=50e-6).rephase_after is None
+    assert RealtimeProfile.control(spin_s=100 * 1e-6).rephase_after == 0.1  # at the cut-off
     assert RealtimeProfile.control(spin_s=0.0, rephase_after=0.3).rephase_after == 0.3
     assert RealtimeProfile.control(rephase_after=None).rephase_after is None
     with pytest.raises(ValueError):
@@ -695,14 +696,16 @@ def test_loop_check_interleaves_the_loops_in_blocks_and_measures_the_floor() -> 
         assert max(dts) < 1.5 * P
         assert stats.achieved_hz == pytest.approx(RATE, rel=1e-3)
     assert result.floor.cpu_percent == 0.0  # the injected CPU clock
-    assert set(result.to_json()) == {"rate_hz", "seconds", "runner", "naive", "floor"}
+    data = result.to_json()
+    assert set(data) == {"rate_hz", "seconds", "runner", "naive", "floor", "blocks"}
+    assert data["blocks"] == 4 and data["runner"]["rephases"] == result.runner.rephases
     report = rt.format_loop_check(result)
     assert "floor" in report.splitlines()[5] and "spinning 90%" in report
     # WHEN the floor is not asked for THEN the JSON is the four keys of the issue
     clock = FakeClock()
     plain = rt.loop_check(RATE, 0.004, profile=OFF, floor=False, clock=clock, sleep=clock.sleep)
     assert plain.floor is None and plain.blocks == 1
-    assert list(plain.to_json()) == ["rate_hz", "seconds", "runner", "naive"]
+    assert list(plain.to_json()) == ["rate_hz", "seconds", "runner", "naive", "blocks"]
     assert "floor" not in rt.format_loop_check(plain)
 
 
@@ -719,6 +722,25 @@ def test_loop_check_shares_whole_deadlines_out_and_keeps_50_periods_a_block() ->
     for bad in (0.0, math.nan, True):
         with pytest.raises((TypeError, ValueError)):
             rt.loop_check(RATE, 1.0, profile=OFF, block_s=bad)  # type: ignore[arg-type]
+
+
+def test_the_floor_spins_at_least_as_long_as_the_runner_and_bad_rates_are_refused() -> None:
+    spins: list[float] = []
+    real_run = LoopRunner.run
+
+    def spy(self: LoopRunner, seconds: float | None = None) -> rt.LoopStats:
+        spins.append(self.profile.spin_s)
+        return real_run(self, seconds)
+
+    clock = FakeClock(read_cost=1e-6)
+    long_spin = RealtimeProfile(spin_s=0.95 * P, timer_slack_ns=None, pause_gc=False)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(LoopRunner, "run", spy)
+        rt.loop_check(RATE, 0.05, profile=long_spin, clock=clock, sleep=clock.sleep)
+    assert spins == [0.95 * P, 0.95 * P]  # the runner, then the floor: not cut to 0.9 period
+    for bad in (True, "1000", 0.0, math.inf):
+        with pytest.raises((TypeError, ValueError)):
+            rt.loop_check(bad, 0.1, profile=OFF)  # type: ignore[arg-type]
 
 
 class BlockLoop:
@@ -802,12 +824,20 @@ def test_a_signal_in_any_block_ends_loop_check_with_keyboard_interrupt(
     # sleep 70 falls in the first naive block (no handler of its own), 5 in the first runner block
     sig = getattr(signal, signame)
     clock = HookedClock(at_sleep, lambda: os.kill(os.getpid(), sig))
-    before = signal.getsignal(signal.SIGTERM)
+    before = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    slack = get_timer_slack_ns()
     with pytest.raises(KeyboardInterrupt):
         rt.loop_check(
-            RATE, 0.2, profile=OFF, floor=False, block_s=0.05, clock=clock, sleep=clock.sleep
+            RATE,
+            0.2,
+            profile=RealtimeProfile(),  # 1 ns timer slack while a runner block runs
+            floor=False,
+            block_s=0.05,
+            clock=clock,
+            sleep=clock.sleep,
         )
-    assert signal.getsignal(signal.SIGTERM) is before
+    assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)) == before
+    assert get_timer_slack_ns() == slack  # the profile was restored
     assert len(clock.sleeps) <= at_sleep + 2  # it stopped there, not after all the blocks
 
 
@@ -981,7 +1011,7 @@ def test_loop_check_writes_the_json_fields_with_their_types(
     report = capsys.readouterr().out
     assert "runner" in report and "naive" in report and "p99 excl. stalls" in report
     data = json.loads(out.read_text())
-    assert list(data) == ["rate_hz", "seconds", "runner", "naive", "floor"]
+    assert list(data) == ["rate_hz", "seconds", "runner", "naive", "floor", "blocks"]
     assert data["rate_hz"] == 1000.0 and data["seconds"] == 0.2
     for loop in ("runner", "naive", "floor"):
         fields = data[loop]
@@ -995,15 +1025,16 @@ def test_loop_check_writes_the_json_fields_with_their_types(
             "stalls",
             "overruns",
             "cpu_percent",
+            "rephases",
         }
         for key, value in fields.items():
-            if key in ("stalls", "overruns"):
+            if key in ("stalls", "overruns", "rephases"):
                 assert type(value) is int and value >= 0, key
             else:
                 assert type(value) is float and math.isfinite(value), key
 
 
-def test_loop_check_no_floor_writes_the_four_keys_of_the_issue(
+def test_loop_check_no_floor_writes_no_floor_key(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     parser = argparse.ArgumentParser(prog="robustpid")
@@ -1012,7 +1043,7 @@ def test_loop_check_no_floor_writes_the_four_keys_of_the_issue(
     args = parser.parse_args(["loop-check", "--seconds", "0.1", "--no-floor", "--json", str(out)])
     assert args.func(args) == 0
     assert "floor:" not in capsys.readouterr().out
-    assert list(json.loads(out.read_text())) == ["rate_hz", "seconds", "runner", "naive"]
+    assert list(json.loads(out.read_text())) == ["rate_hz", "seconds", "runner", "naive", "blocks"]
 
 
 def test_loop_check_refuses_a_cpu_it_may_not_use(capsys: pytest.CaptureFixture[str]) -> None:

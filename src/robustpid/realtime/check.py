@@ -23,7 +23,7 @@ from typing import Any, Protocol
 
 from robustpid.pid import PID
 from robustpid.realtime.profile import RealtimeProfile
-from robustpid.realtime.runner import LoopRunner, NaiveLoop, _seconds
+from robustpid.realtime.runner import LoopRunner, NaiveLoop, _rate, _seconds
 from robustpid.realtime.stats import LoopStats, TickLog, loop_stats
 
 __all__ = [
@@ -136,7 +136,10 @@ class LoopCheckResult:
     blocks: int = 1
 
     def to_json(self) -> dict[str, Any]:
-        """``{"rate_hz", "seconds", "runner", "naive"[, "floor"]}``, see LoopStats.summary."""
+        """``{"rate_hz", "seconds", "runner", "naive"[, "floor"], "blocks"}``.
+
+        Each loop's figures are :meth:`LoopStats.summary` and its ``rephases``.
+        """
         out: dict[str, Any] = {
             "rate_hz": self.rate_hz,
             "seconds": self.seconds,
@@ -145,6 +148,10 @@ class LoopCheckResult:
         }
         if self.floor is not None:
             out["floor"] = self.floor.summary()
+        for key in ("runner", "naive", "floor"):
+            if key in out:
+                out[key]["rephases"] = getattr(self, key).rephases
+        out["blocks"] = self.blocks
         return out
 
     def goals_met(self, stats: LoopStats | None = None) -> dict[str, bool]:
@@ -246,10 +253,6 @@ class _Blocks:
         return replace(stats, achieved_hz=achieved, served_fraction=achieved / self.rate_hz)
 
 
-def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt(signal.Signals(signum).name)
-
-
 def loop_check(
     rate_hz: float = 1000.0,
     seconds: float = 10.0,
@@ -270,8 +273,8 @@ def loop_check(
     finish of :data:`FLOOR_SPIN_FRACTION` of the period (or the runner's own, if longer): it
     absorbs any late wake-up from sleep, so what it still shows is the time the process was not
     running at all. Each block applies and restores the profile, and no dt is taken across two
-    blocks. SIGINT and SIGTERM end the measurement between the blocks too (as
-    ``KeyboardInterrupt``); a runner block stopped otherwise (the watchdog) ends it early.
+    blocks. SIGINT and SIGTERM end the measurement at the end of the block they arrive in (at
+    once in a naive block), as ``KeyboardInterrupt``, with every profile restored.
 
     Parameters
     ----------
@@ -308,7 +311,7 @@ def loop_check(
         raise TypeError(f"block_s must be a number of seconds, got {block_s!r}")
     if not (math.isfinite(block_s) and block_s > 0.0):
         raise ValueError(f"block_s must be finite and > 0, got {block_s!r}")
-    rate = float(rate_hz)
+    rate = _rate(rate_hz)
     runner_step, _ = pid_plant_step()
     runner = _Blocks(
         rate,
@@ -322,9 +325,8 @@ def loop_check(
         ),
     )
     naive_step, _ = pid_plant_step()
-    naive = _Blocks(
-        rate, NaiveLoop(rate, naive_step, clock=clock, sleep=sleep, cpu_clock=cpu_clock)
-    )
+    naive_loop = NaiveLoop(rate, naive_step, clock=clock, sleep=sleep, cpu_clock=cpu_clock)
+    naive = _Blocks(rate, naive_loop)
     loops = [runner, naive]
     floor_loop: _Blocks | None = None
     if floor:
@@ -347,22 +349,32 @@ def loop_check(
     n_deadlines = max(1, round(duration * rate))
     n_blocks = max(1, min(math.ceil(duration / block_s - 1e-9), n_deadlines // MIN_BLOCK_PERIODS))
     per_block = [n_deadlines // n_blocks + (b < n_deadlines % n_blocks) for b in range(n_blocks)]
-    old_term = None
-    if threading.current_thread() is threading.main_thread() and hasattr(signal, "SIGTERM"):
-        old_term = signal.signal(signal.SIGTERM, _raise_interrupt)
+    # SIGINT and SIGTERM only set a flag (the runner blocks install their own handlers, which
+    # do the same): the measurement stops between blocks, never inside a profile's apply or
+    # restore, where an exception would leave SCHED_FIFO or the timer slack in place.
+    caught: list[str] = []
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        caught.append(signal.Signals(signum).name)
+        naive_loop.stop()
+
+    old_handlers: dict[int, Any] = {}
+    if threading.current_thread() is threading.main_thread():
+        for name in ("SIGINT", "SIGTERM"):
+            if hasattr(signal, name):
+                num = getattr(signal, name)
+                old_handlers[num] = signal.signal(num, on_signal)
     try:
         for count in per_block:
-            stopped = False
             for loop in loops:
                 stats = loop.run(count / rate)
                 if stats.stop_reason in ("SIGINT", "SIGTERM"):
-                    raise KeyboardInterrupt(stats.stop_reason)
-                stopped = stopped or stats.stop_reason != "completed"
-            if stopped:
-                break
+                    caught.append(stats.stop_reason)
+                if caught:
+                    raise KeyboardInterrupt(caught[0])
     finally:
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
+        for num, handler in old_handlers.items():
+            signal.signal(num, handler)
     return LoopCheckResult(
         rate_hz=rate,
         seconds=duration,

@@ -90,7 +90,7 @@ def _cmd_loop_check(args: argparse.Namespace) -> int:
     else:
         priority = CONTROL_FIFO_PRIORITY
     profile = RealtimeProfile.control(
-        spin_s=args.spin_us * 1e-6,
+        spin_s=args.spin_us / 1e6,
         cpus=None if args.pin is None else (args.pin,),
         fifo_priority=priority,
         strict=args.fifo is not None,  # asked for explicitly: no silent fallback

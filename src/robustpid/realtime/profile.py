@@ -256,7 +256,9 @@ class RealtimeProfile:
         rephase_after : float, None or "auto"
             Restart the schedule at a tick later than this fraction of a period, or ``None``
             to keep the grid; ``"auto"``: :data:`CONTROL_REPHASE_AFTER` with a spin finish of
-            at least :data:`CONTROL_REPHASE_MIN_SPIN_S`, else ``None``.
+            at least :data:`CONTROL_REPHASE_MIN_SPIN_S`, else ``None``. The cut-off is fixed,
+            whatever the rate: at 100 Hz a rephase at 0.1 period (1 ms) would be safe without
+            a spin; pass ``rephase_after`` to have it.
         strict : bool
             Raise instead of warning when a setting cannot be applied.
 
@@ -269,7 +271,10 @@ class RealtimeProfile:
                 raise ValueError(
                     f'rephase_after must be a number, None or "auto", got {rephase_after!r}'
                 )
-            spun = isinstance(spin_s, (int, float)) and spin_s >= CONTROL_REPHASE_MIN_SPIN_S
+            # (a tolerance: 100 * 1e-6 is a hair under 100e-6)
+            spun = isinstance(spin_s, (int, float)) and spin_s >= CONTROL_REPHASE_MIN_SPIN_S * (
+                1.0 - 1e-9
+            )
             rephase_after = CONTROL_REPHASE_AFTER if spun else None
         return cls(
             spin_s=spin_s,

@@ -85,7 +85,8 @@ class LoopRunner:
     restarts the grid at its wake-up, so that the next tick comes a full period later instead of
     the rest of one; the loop then trades its phase for regular intervals. Only a late wake-up
     rephases: when the previous tick's work ran past the deadline the grid is kept, so a step
-    that is too slow shows as overruns and skipped deadlines, never as a slower loop.
+    that is too slow shows as overruns and skipped deadlines, never as a slower loop (a pause of
+    the process that falls in the work counts as the work's).
 
     Parameters
     ----------
@@ -626,6 +627,11 @@ class NaiveLoop:
         self._sleep = sleep
         self._cpu_clock = cpu_clock
         self._stats: LoopStats | None = None
+        self._running = False
+
+    def stop(self) -> None:
+        """End the run after the current tick (safe from a signal handler or another thread)."""
+        self._running = False
 
     @property
     def log(self) -> TickLog:
@@ -656,8 +662,9 @@ class NaiveLoop:
         wall0 = clock()
         cpu0 = self._cpu_clock()
         end_time = wall0 + duration
+        self._running = True
         try:
-            while True:
+            while self._running:
                 now = clock()
                 if now >= end_time:
                     break

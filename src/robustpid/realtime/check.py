@@ -23,7 +23,7 @@ from typing import Any, Protocol
 
 from robustpid.pid import PID
 from robustpid.realtime.profile import RealtimeProfile
-from robustpid.realtime.runner import LoopRunner, NaiveLoop, _rate, _seconds
+from robustpid.realtime.runner import LoopRunner, NaiveLoop, _positive, _rate
 from robustpid.realtime.stats import LoopStats, TickLog, loop_stats
 
 __all__ = [
@@ -304,46 +304,24 @@ def loop_check(
     """
     if profile is None:
         profile = RealtimeProfile.control()
-    duration = _seconds(seconds)
-    if duration is None:
-        raise ValueError("loop_check needs seconds")
-    if isinstance(block_s, bool) or not isinstance(block_s, (int, float)):
-        raise TypeError(f"block_s must be a number of seconds, got {block_s!r}")
-    if not (math.isfinite(block_s) and block_s > 0.0):
-        raise ValueError(f"block_s must be finite and > 0, got {block_s!r}")
+    duration = _positive(seconds, "seconds", " [s]")
+    block_s = _positive(block_s, "block_s", " [s]")
     rate = _rate(rate_hz)
-    runner_step, _ = pid_plant_step()
-    runner = _Blocks(
-        rate,
-        LoopRunner(
-            rate,
-            runner_step,
-            profile=profile,
-            clock=clock,
-            sleep=sleep,
-            cpu_clock=cpu_clock,
-        ),
-    )
+
+    def runner_blocks(prof: RealtimeProfile) -> _Blocks:
+        step, _ = pid_plant_step()
+        loop = LoopRunner(rate, step, profile=prof, clock=clock, sleep=sleep, cpu_clock=cpu_clock)
+        return _Blocks(rate, loop)
+
+    runner = runner_blocks(profile)
     naive_step, _ = pid_plant_step()
     naive_loop = NaiveLoop(rate, naive_step, clock=clock, sleep=sleep, cpu_clock=cpu_clock)
     naive = _Blocks(rate, naive_loop)
     loops = [runner, naive]
     floor_loop: _Blocks | None = None
     if floor:
-        floor_step, _ = pid_plant_step()
         floor_spin = max(profile.spin_s, FLOOR_SPIN_FRACTION / rate)
-        floor_profile = replace(profile, spin_s=floor_spin)
-        floor_loop = _Blocks(
-            rate,
-            LoopRunner(
-                rate,
-                floor_step,
-                profile=floor_profile,
-                clock=clock,
-                sleep=sleep,
-                cpu_clock=cpu_clock,
-            ),
-        )
+        floor_loop = runner_blocks(replace(profile, spin_s=floor_spin))
         loops.append(floor_loop)
     # whole deadlines, shared out between blocks of at least MIN_BLOCK_PERIODS periods
     n_deadlines = max(1, round(duration * rate))

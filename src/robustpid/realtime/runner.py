@@ -39,24 +39,22 @@ _LONG_WAIT_S = 0.02  # [s] waits longer than this are slept in slices of it
 _SIGNALS = ("SIGINT", "SIGTERM")
 
 
+def _positive(value: object, name: str, unit: str = "") -> float:
+    # a finite number > 0 (not a bool), as a float; ``unit`` is appended to the message
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise TypeError(f"{name} must be a number, got {value!r}")
+    x = float(value)
+    if not (math.isfinite(x) and x > 0.0):
+        raise ValueError(f"{name} must be finite and > 0{unit}, got {value!r}")
+    return x
+
+
 def _rate(rate_hz: object) -> float:
-    if isinstance(rate_hz, bool) or not isinstance(rate_hz, (int, float)):
-        raise TypeError(f"rate_hz must be a number, got {rate_hz!r}")
-    rate = float(rate_hz)
-    if not (math.isfinite(rate) and rate > 0.0):
-        raise ValueError(f"rate_hz must be finite and > 0 [Hz], got {rate_hz!r}")
-    return rate
+    return _positive(rate_hz, "rate_hz", " [Hz]")
 
 
 def _seconds(seconds: object) -> float | None:
-    if seconds is None:
-        return None
-    if isinstance(seconds, bool) or not isinstance(seconds, (int, float)):
-        raise TypeError(f"seconds must be a number or None, got {seconds!r}")
-    s = float(seconds)
-    if not (math.isfinite(s) and s > 0.0):
-        raise ValueError(f"seconds must be finite and > 0, got {seconds!r}")
-    return s
+    return None if seconds is None else _positive(seconds, "seconds", " [s]")
 
 
 class _Due:
@@ -75,7 +73,34 @@ def _callable(name: str, fn: object) -> None:
         raise TypeError(f"{name} must be callable, got {fn!r}")
 
 
-class LoopRunner:
+class _TimedLoop:
+    # what both loops take and check: the rate, the step, the tick log, the stall threshold and
+    # the injectable clock, sleep and CPU clock
+
+    def __init__(
+        self,
+        rate_hz: float,
+        step: Step,
+        record_ticks: int,
+        stall_s: float,
+        clock: Callable[[], float],
+        sleep: Callable[[float], object],
+        cpu_clock: Callable[[], float],
+    ) -> None:
+        self._rate_hz = _rate(rate_hz)
+        self._period = 1.0 / self._rate_hz
+        _callable("step", step)
+        self._step = step
+        self._log = TickLog(record_ticks)
+        self._stall_s = _positive(stall_s, "stall_s", " [s]")
+        for name, dep in (("clock", clock), ("sleep", sleep), ("cpu_clock", cpu_clock)):
+            _callable(name, dep)
+        self._clock = clock
+        self._sleep = sleep
+        self._cpu_clock = cpu_clock
+
+
+class LoopRunner(_TimedLoop):
     """Run a step function at a fixed rate, on absolute deadlines, with the measured dt.
 
     Tick ``k`` is due at ``t0 + k * period``: the work and the wake-up latency never shift the
@@ -171,10 +196,7 @@ class LoopRunner:
         sleep: Callable[[float], object] = time.sleep,
         cpu_clock: Callable[[], float] = time.process_time,
     ) -> None:
-        self._rate_hz = _rate(rate_hz)
-        self._period = 1.0 / self._rate_hz
-        _callable("step", step)
-        self._step = step
+        super().__init__(rate_hz, step, record_ticks, stall_s, clock, sleep, cpu_clock)
         subs: list[tuple[Step, int]] = []
         for item in substeps:
             try:
@@ -211,15 +233,6 @@ class LoopRunner:
         if gc_generation not in (0, 1, 2):
             raise ValueError(f"gc_generation must be 0, 1 or 2, got {gc_generation!r}")
         self._gc_generation = gc_generation
-        self._log = TickLog(record_ticks)
-        if not (math.isfinite(stall_s) and stall_s > 0.0):
-            raise ValueError(f"stall_s must be finite and > 0 [s], got {stall_s!r}")
-        self._stall_s = float(stall_s)
-        for name, dep in (("clock", clock), ("sleep", sleep), ("cpu_clock", cpu_clock)):
-            _callable(name, dep)
-        self._clock = clock
-        self._sleep = sleep
-        self._cpu_clock = cpu_clock
 
         self._running = False
         self._active = False
@@ -581,7 +594,7 @@ class LoopRunner:
             self._counters = (ticks, skipped, stalls, overruns, step_overruns, rephases)
 
 
-class NaiveLoop:
+class NaiveLoop(_TimedLoop):
     """The textbook loop, as a baseline: ``while True: step(dt); time.sleep(period)``.
 
     It measures dt with the same clock and passes it to the step, but sleeps a fixed period
@@ -613,19 +626,7 @@ class NaiveLoop:
         sleep: Callable[[float], object] = time.sleep,
         cpu_clock: Callable[[], float] = time.process_time,
     ) -> None:
-        self._rate_hz = _rate(rate_hz)
-        self._period = 1.0 / self._rate_hz
-        _callable("step", step)
-        self._step = step
-        self._log = TickLog(record_ticks)
-        if not (math.isfinite(stall_s) and stall_s > 0.0):
-            raise ValueError(f"stall_s must be finite and > 0 [s], got {stall_s!r}")
-        self._stall_s = float(stall_s)
-        for name, dep in (("clock", clock), ("sleep", sleep), ("cpu_clock", cpu_clock)):
-            _callable(name, dep)
-        self._clock = clock
-        self._sleep = sleep
-        self._cpu_clock = cpu_clock
+        super().__init__(rate_hz, step, record_ticks, stall_s, clock, sleep, cpu_clock)
         self._stats: LoopStats | None = None
         self._running = False
 

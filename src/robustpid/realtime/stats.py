@@ -357,6 +357,7 @@ def loop_stats(
     bounds = [0, *starts, n]
     stall_dt = period + stall_s
     dts: list[float] = []
+    devs: list[float] = []
     keep: list[float] = []  # |dt - period| of the ticks that are not a stall or right after one
     span = 0.0
     for lo, hi in pairwise(bounds):
@@ -368,14 +369,15 @@ def loop_stats(
         after_stall = False  # a stall does not reach into the next run
         for a, b in pairwise(run):
             d = b - a
+            dev = abs(d - period)
             dts.append(d)
+            devs.append(dev)
             if d > stall_dt:
                 after_stall = True  # this tick and the next are left out
             elif after_stall:
                 after_stall = False
             else:
-                keep.append(abs(d - period))
-    devs = [abs(d - period) for d in dts]
+                keep.append(dev)
     intervals = ticks - len(starts) - 1
     achieved = intervals / span if intervals >= 1 and span > 0.0 else _NAN
     return LoopStats(

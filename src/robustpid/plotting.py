@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from robustpid.sim.core import SimResult
@@ -11,7 +11,9 @@ if TYPE_CHECKING:
 __all__ = ["plot_result"]
 
 
-def _pyplot():  # type: ignore[no-untyped-def]
+def _pyplot() -> Any:
+    # matplotlib's pyplot on the Agg backend (files only), or an ImportError that says what to
+    # install; every plotting module of robustpid draws through this
     try:
         import matplotlib
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from robustpid.pid import ANTI_WINDUP_STRATEGIES, PID
 from robustpid.plants import Altitude, AltitudeParams
+from robustpid.plotting import _pyplot
 from robustpid.sim import Actuator, PIDLoop, SimResult, Simulator
 from robustpid.sim.setups import steps
 
@@ -131,11 +132,7 @@ def format_altitude(report: dict[str, Any]) -> str:
 
 
 def _plot(out: Path, runs: dict[str, SimResult], kick_runs: dict[str, SimResult]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     out.mkdir(parents=True, exist_ok=True)
     fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(9, 6))
     for s, res in runs.items():

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from robustpid.bench.pendulum import CONTROLLERS, RIG, Rig, build_simulator, episode_schedule
+from robustpid.plotting import _pyplot
 
 __all__ = ["format_table", "plot_episode", "plot_metrics"]
 
@@ -60,15 +61,6 @@ def format_table(report: dict[str, Any]) -> str:
             f"| {push} |"
         )
     return "\n".join(lines)
-
-
-def _pyplot():  # type: ignore[no-untyped-def]
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def plot_episode(path: str | Path, index: int = 0, rig: Rig = RIG) -> Path:

@@ -3,20 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from robustpid.plotting import _pyplot
 
 if TYPE_CHECKING:
     from robustpid.tuning.manual import GuidedResult
     from robustpid.tuning.report import RobustnessReport
-
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def plot_guided(result: GuidedResult, directory: str | Path) -> list[Path]:

@@ -4,23 +4,14 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from robustpid.plotting import _pyplot
 
 if TYPE_CHECKING:
     from robustpid.sim.core import SimResult
 
 __all__ = ["plot_quadrotor"]
-
-
-def _pyplot() -> Any:
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("plots need matplotlib: pip install 'robustpid[plot]'") from exc
-    return plt
 
 
 def _prefix(result: SimResult) -> str:

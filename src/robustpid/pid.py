@@ -17,7 +17,6 @@ from robustpid._law import build_update, features_of
 __all__ = ["ANTI_WINDUP_STRATEGIES", "DT_POLICIES", "PID", "PIDComponents"]
 
 _INF = math.inf
-_MAX_FLOAT = 1.7976931348623157e308
 _FIRST_CLOCKED_DT = 1e-9  # [s]
 _MIN_TRACKING_TIME = 1e-6  # [s] a floor for gains whose Tt underflows
 _TWO_PI = 2.0 * math.pi
@@ -1028,13 +1027,7 @@ class PID:
         return f"{type(self).__name__}({', '.join(parts)})"
 
 
-_LAW_NAMESPACE = {
-    "MAX_FLOAT": _MAX_FLOAT,
-    "FAULT_DT": FAULT_DT,
-    "FAULT_INPUT": FAULT_INPUT,
-    "DT_NOMINAL": _DT_NOMINAL,
-    "DT_CLAMPED": _DT_CLAMPED,
-}
+_LAW_NAMESPACE = {"FAULT_DT": FAULT_DT, "FAULT_INPUT": FAULT_INPUT}
 _specialized_classes: dict[tuple[type, frozenset[str]], tuple[type, tuple[str, ...]]] = {}
 
 

@@ -11,7 +11,6 @@ than numpy (whose per-call overhead dominates a 2- to 13-element state).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 __all__ = ["Plant", "linearize", "rk4_step"]
@@ -153,9 +152,3 @@ def linearize(
         for i in range(n):
             b[i][j] = (fp[i] - fm[i]) / (2 * step)
     return a, b
-
-
-def wrap_pi(angle: float) -> float:
-    """Wrap an angle into ``(-pi, pi]`` [rad]."""
-    a = math.remainder(angle, 2 * math.pi)
-    return math.pi if a == -math.pi else a

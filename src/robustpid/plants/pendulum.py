@@ -63,7 +63,7 @@ class Pendulum(Plant):
         self.params = p = params or PendulumParams()
         if p.mass <= 0 or p.length <= 0 or p.friction < 0:
             raise ValueError(f"bad pendulum parameters: {p}")
-        inertia = p.mass * p.length**2
+        inertia = p.inertia
         self._g_over_l = p.gravity / p.length
         self._b_over_i = p.friction / inertia
         self._inv_i = 1.0 / inertia

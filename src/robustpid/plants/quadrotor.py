@@ -233,8 +233,7 @@ class Quadrotor(Plant):
         self._dz = (p.drag_z - p.drag_xy) / p.mass
         self._lag_h = -1.0
         self._lag = (0.0, 0.0, 0.0, 0.0)
-        self._mix = self.mixer_matrix()
-        self._unmix = _invert(self._mix)
+        self._unmix = _invert(self.mixer_matrix())
 
     # -- helpers a controller needs --------------------------------------------------------
 

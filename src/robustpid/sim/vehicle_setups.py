@@ -4,8 +4,7 @@ The 6-DOF quadrotor flies the full cascade of :mod:`robustpid.vehicles.quadrotor
 50 Hz -> attitude 250 Hz -> body rate 1 kHz -> mixer) through :class:`QuadrotorCascadeLoop`;
 :func:`quadrotor_scenario` builds the demonstrations (``steps``, ``square``,
 ``tilt-recovery``). The planar quadrotor keeps its small hand-written stack of
-:class:`~robustpid.PID` loops (:class:`PlanarQuadrotorHover`), and :class:`QuadrotorHover`, the
-6-DOF vehicle's former hover stack, stays available for comparison. Importing this module
+:class:`~robustpid.PID` loops (:class:`PlanarQuadrotorHover`). Importing this module
 registers ``"planar_quadrotor"`` and ``"quadrotor"`` with
 :func:`robustpid.sim.setups.register_setup`; ``simulate("quadrotor", 10)`` then takes off from
 the ground and hovers at 1 m in a gust.
@@ -28,7 +27,6 @@ from typing import Any
 
 import numpy as np
 
-from robustpid.filters import wrap_angle
 from robustpid.pid import PID
 from robustpid.plants.base import Plant
 from robustpid.plants.planar_quadrotor import PlanarQuadrotor
@@ -42,7 +40,6 @@ __all__ = [
     "SCENARIOS",
     "PlanarQuadrotorHover",
     "QuadrotorCascadeLoop",
-    "QuadrotorHover",
     "WaypointPath",
     "quadrotor_scenario",
     "square_path",
@@ -220,191 +217,6 @@ class PlanarQuadrotorHover:
             ("x", "z"),
             result.state("theta"),
             result.signals[f"{self.name}.saturated"],
-        )
-
-
-class QuadrotorHover:
-    """Hover controller of the 6-DOF quadrotor: position PIDs -> attitude PIDs -> mixer.
-
-    Outer loops (100 Hz): ``x`` and ``y`` PIDs (``w_n = 1.5 rad/s, zeta = 0.8`` on a double
-    integrator) give world accelerations, limited to ``g tan(15 deg)``, turned into the heading
-    frame and flown as ``pitch = atan(a_forward / g)``, ``roll = -atan(a_left / g)`` (FLU: a
-    positive pitch tilts the thrust forward, a positive roll to the right); ``z`` PID with the
-    vertical speed as derivative and ``m g`` feed-forward (``w_n = 4 rad/s``, ``zeta = 0.8``, its
-    integral held beyond 0.1 m of error), divided by ``cos(roll) cos(pitch)``.
-
-    Inner loops (500 Hz): roll and pitch angle PIDs with the gyro as derivative, on ``J s^2``
-    with ``w_n = 12 rad/s, zeta = 0.8`` (the rotor lag's pole is at 33 rad/s); yaw angle PID,
-    wrapped, ``w_n = 5 rad/s`` (the drag torque gives little authority). Their torques go through
-    :meth:`Quadrotor.mix`; when a rotor would leave ``[0, F_max]`` the collective shifts first
-    and only then the torques shrink (attitude before altitude), the altitude integral is told,
-    and the thrusts become speed commands ``sqrt(F / kf)``.
-
-    Parameters
-    ----------
-    plant : Quadrotor
-        The vehicle (for its parameters and mixer).
-    altitude : float or callable
-        Height setpoint [m], constant or a function of time [s].
-    position : (float, float)
-        Horizontal setpoint ``(x, y)`` [m].
-    yaw : float
-        Heading setpoint [rad].
-    rate_hz : float
-        Attitude-loop rate [Hz]; the outer loops run at 100 Hz.
-    name : str
-        Prefix of the recorded signals.
-    """
-
-    record_names: tuple[str, ...] = (
-        "x_sp", "y_sp", "z_sp", "roll_sp", "pitch_sp", "yaw_sp",
-        "thrust", "tau_x", "tau_y", "tau_z", "saturated",
-    )  # fmt: skip
-
-    def __init__(
-        self,
-        plant: Quadrotor,
-        altitude: SetpointLike = 1.0,
-        position: tuple[float, float] = (0.0, 0.0),
-        yaw: float = 0.0,
-        rate_hz: float = _INNER_HZ,
-        name: str = "hover",
-    ) -> None:
-        p = plant.params
-        self.plant = plant
-        self.params = p
-        self.rate_hz = float(rate_hz)
-        self.name = name
-        self.z_setpoint = _as_function(altitude, 1.0)
-        self.position = (float(position[0]), float(position[1]))
-        self.yaw_setpoint = float(yaw)
-        m, g = p.mass, p.gravity
-        self._f_max = p.thrust_max
-        a_max = g * math.tan(math.radians(15.0))
-        wp, wz, wa, wy, zeta = 1.5, 4.0, 12.0, 5.0, 0.8
-        self.x_pid = PID(wp * wp, 0.1, 2 * zeta * wp, output_limits=(-a_max, a_max))
-        self.y_pid = PID(wp * wp, 0.1, 2 * zeta * wp, output_limits=(-a_max, a_max))
-        self.z_pid = PID(
-            m * wz * wz,
-            0.3 * m * wz * wz,
-            2 * zeta * wz * m,
-            output_limits=(0.0, 4 * p.thrust_max),
-            feedforward=m * g,
-        )
-        d = p.arm_xy
-        tau_xy = 2 * d * p.thrust_max  # two rotors at full thrust against two at zero
-        self.roll_pid = PID(
-            p.ixx * wa * wa,
-            0.0,
-            2 * zeta * wa * p.ixx,
-            output_limits=(-tau_xy, tau_xy),
-            derivative_cutoff_hz=50.0,
-        )
-        self.pitch_pid = PID(
-            p.iyy * wa * wa,
-            0.0,
-            2 * zeta * wa * p.iyy,
-            output_limits=(-tau_xy, tau_xy),
-            derivative_cutoff_hz=50.0,
-        )
-        tau_z = 2 * p.torque_ratio * p.thrust_max
-        self.yaw_pid = PID(
-            p.izz * wy * wy,
-            0.0,
-            2 * zeta * wy * p.izz,
-            output_limits=(-tau_z, tau_z),
-            error_map=wrap_angle,
-            derivative_cutoff_hz=50.0,
-        )
-        self._unmix = plant.mixer_inverse()
-        self._idx: dict[str, int] = {}
-        self._iu: tuple[int, ...] = (0, 1, 2, 3)
-        self.reset()
-
-    def bind(self, plant: Plant) -> None:
-        """Find the signals."""
-        names = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "wx", "wy", "wz")
-        self._idx = {n: plant.index("output", n) for n in names}
-        self._iu = tuple(plant.index("input", f"omega{i}_cmd") for i in range(1, 5))
-
-    def reset(self) -> None:
-        """Reset every loop."""
-        for pid in (
-            self.x_pid, self.y_pid, self.z_pid, self.roll_pid, self.pitch_pid, self.yaw_pid
-        ):  # fmt: skip
-            pid.reset()
-        self._next_outer = 0.0
-        self._outer_dt = 0.0
-        self._thrust = 0.0
-        self._roll_sp = self._pitch_sp = 0.0
-        self._zs = 0.0
-        self._last: tuple[float, ...] = (0.0,) * len(self.record_names)
-
-    def step(self, t: float, dt: float, y: Sequence[float], u: list[float]) -> None:
-        """One attitude tick; the outer loops when due."""
-        i = self._idx
-        roll, pitch, yaw = y[i["roll"]], y[i["pitch"]], y[i["yaw"]]
-        self._outer_dt += dt
-        if t >= self._next_outer - 1e-9:
-            odt = self._outer_dt
-            self._outer_dt = 0.0
-            self._next_outer += 1.0 / _OUTER_HZ
-            xs, ys = self.position
-            zs = self._zs = self.z_setpoint(t)
-            ax = self.x_pid.update(xs, y[i["x"]], odt, y[i["vx"]])
-            ay = self.y_pid.update(ys, y[i["y"]], odt, y[i["vy"]])
-            c, s = math.cos(yaw), math.sin(yaw)
-            g = self.params.gravity
-            self._pitch_sp = math.atan((c * ax + s * ay) / g)
-            self._roll_sp = -math.atan((c * ay - s * ax) / g)
-            z = y[i["z"]]
-            _integral_zone(self.z_pid, zs - z, _ALTITUDE_ZONE)
-            tilt = max(math.cos(roll) * math.cos(pitch), 0.5)
-            self._thrust = self.z_pid.update(zs, z, odt, y[i["vz"]]) / tilt
-        tx = self.roll_pid.update(self._roll_sp, roll, dt, y[i["wx"]])
-        ty = self.pitch_pid.update(self._pitch_sp, pitch, dt, y[i["wy"]])
-        tz = self.yaw_pid.update(self.yaw_setpoint, yaw, dt, y[i["wz"]])
-        # rotor thrusts: the collective share plus the torque differentials
-        base = 0.25 * self._thrust
-        um = self._unmix
-        diffs = [r[1] * tx + r[2] * ty + r[3] * tz for r in um]
-        hi, lo = max(diffs), min(diffs)
-        top = self._f_max
-        if hi - lo > top:  # not even the torques fit: shrink them to the range
-            scale = top / (hi - lo)
-            diffs = [v * scale for v in diffs]
-            hi, lo = hi * scale, lo * scale
-            tx, ty, tz = tx * scale, ty * scale, tz * scale
-            sat = 1
-        else:
-            sat = 0
-        if base + hi > top:
-            base, sat = top - hi, 1
-        elif base + lo < 0.0:
-            base, sat = -lo, -1
-        self.z_pid.set_saturation(sat)
-        kf, w_max = self.params.kf, self.params.omega_max
-        iu = self._iu
-        for k in range(4):
-            f = base + diffs[k]
-            w = math.sqrt(f / kf) if f > 0.0 else 0.0
-            u[iu[k]] = w if w < w_max else w_max
-        xs, ys = self.position
-        self._last = (
-            xs, ys, self._zs, self._roll_sp, self._pitch_sp, self.yaw_setpoint,
-            4.0 * base, tx, ty, tz, sat,
-        )  # fmt: skip
-
-    def record(self) -> Sequence[float]:
-        """Setpoints, the collective [N], the torques [N m], the mixer's saturation flag."""
-        return self._last
-
-    def metrics(self, result: SimResult) -> dict[str, Any]:
-        """Position errors [m], the largest tilt [deg], the mixer's saturation share, a crash."""
-        qx, qy = result.state("qx"), result.state("qy")
-        tilt = np.arccos(np.clip(1.0 - 2.0 * (qx**2 + qy**2), -1.0, 1.0))
-        return _position_metrics(
-            result, self.name, ("x", "y", "z"), tilt, result.signals[f"{self.name}.saturated"]
         )
 
 
@@ -638,7 +450,6 @@ class QuadrotorCascadeLoop:
         top = self.params.omega_max
         at_limit = np.any((cmd <= 0.0) | (cmd >= top * (1.0 - 1e-9)), axis=1)
         out = _position_metrics(result, self.name, ("x", "y", "z"), tilt, at_limit)
-        out["motor_saturation_share"] = float(np.mean(at_limit))
         out["crashed"] = bool(out["crashed"] or self._crashed)
         return out
 

@@ -109,10 +109,6 @@ def quaternion_multiply(a: Sequence[float], b: Sequence[float]) -> Quat:
     )
 
 
-def _conjugate(q: Sequence[float]) -> Quat:
-    return (q[0], -q[1], -q[2], -q[3])
-
-
 def _body_z(q: Sequence[float]) -> Vec3:
     # third column of R(q): the body z axis (thrust direction) in the world
     qw, qx, qy, qz = q
@@ -694,7 +690,6 @@ class RateControl:
             float(torque_limits[1]),
             float(torque_limits[2]),
         )
-        self._mixer_sat = [0, 0, 0]
         self.reset()
 
     def set_saturation(self, roll: int, pitch: int, yaw: int) -> None:
@@ -708,8 +703,7 @@ class RateControl:
     def reset(self) -> None:
         """Clear the PIDs and the saturation reports."""
         for pid in self.pids:
-            pid.reset()
-            pid.set_saturation(0)
+            pid.reset()  # it clears the saturation reports too
         self._mixer_sat = [0, 0, 0]
         self._sp: Sequence[float] = (0.0, 0.0, 0.0)
         self._rate: Sequence[float] = (0.0, 0.0, 0.0)

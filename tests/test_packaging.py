@@ -30,6 +30,33 @@ def test_import_robustpid_loads_no_third_party_module() -> None:
     assert "robustpid" in loaded
 
 
+def test_the_cli_parser_loads_no_third_party_module() -> None:
+    # every command builds the whole parser: `robustpid loop-check` must not pay for numpy
+    code = (
+        "import sys, json; before = set(sys.modules); from robustpid.cli import build_parser; "
+        "build_parser(); print(json.dumps(sorted(set(sys.modules) - before)))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-I", "-c", code], capture_output=True, text=True, check=True
+    )
+    loaded = json.loads(out.stdout)
+    third = [m for m in loaded if m.split(".")[0] not in sys.stdlib_module_names | {"robustpid"}]
+    assert third == []
+
+
+def test_every_tuning_name_resolves_from_the_package() -> None:
+    pytest.importorskip("numpy")
+    import robustpid.tuning as tuning
+
+    for name in tuning.__all__:
+        assert getattr(tuning, name) is getattr(
+            __import__(f"robustpid.tuning.{tuning._EXPORTS[name]}", fromlist=[name]), name
+        )
+    assert set(tuning.__all__) == set(tuning._EXPORTS) <= set(dir(tuning))
+    with pytest.raises(AttributeError):
+        tuning.no_such_name  # noqa: B018
+
+
 def test_py_typed_marker_is_shipped() -> None:
     assert (Path(robustpid.__file__).parent / "py.typed").exists()
 

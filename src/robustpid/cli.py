@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import sys
 from collections.abc import Sequence
@@ -184,13 +185,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     register_loop_check(sub)
 
-    try:  # the tuning module needs numpy, scipy and python-control
-        from robustpid.tuning.command import register as register_tune
-    except ImportError:
+    if importlib.util.find_spec("numpy") is None:  # tuning needs numpy, scipy, python-control
         tune = sub.add_parser("tune", help="tune a plant's PID (needs robustpid[analysis])")
         tune.add_argument("rest", nargs=argparse.REMAINDER)
         tune.set_defaults(func=_needs_extra)
-    else:
+    else:  # the parser alone loads no numpy: robustpid.tuning imports its parts when used
+        from robustpid.tuning.command import register as register_tune
+
         register_tune(sub)
 
     bench = sub.add_parser("bench", help="the control-quality benchmarks (default: pendulum)")

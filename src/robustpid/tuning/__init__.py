@@ -14,32 +14,91 @@ imported only by the functions that use them).
 - :mod:`~robustpid.tuning.plants`: :func:`tune_plant` for the pendulum, altitude and DC motor.
 """
 
-from robustpid.tuning.identify import Fit, fit_fopdt, fit_ipdt
-from robustpid.tuning.loops import (
-    LinearPlant,
-    LoopSpec,
-    OpenLoopStep,
-    linear_model,
-    model_loop,
-    plant_loop,
-    run_pid,
-    step_test,
-)
-from robustpid.tuning.manual import GuidedResult, guided_tuning, interactive_tuning
-from robustpid.tuning.models import FOPDT, IPDT, Model, PIDGains, ultimate_point
-from robustpid.tuning.plants import TuningResult, UnsafeExperimentError, tune_plant
-from robustpid.tuning.relay import RelayLoop, RelayResult, RelayTuner, relay_experiment
-from robustpid.tuning.report import RobustnessReport, robustness_report
-from robustpid.tuning.rules import (
-    PROMISED_MS,
-    amigo,
-    lambda_tuning,
-    model_rule,
-    pole_placement_double_integrator,
-    pole_placement_unstable_second_order,
-    simc,
-    ultimate_rule,
-)
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from robustpid.tuning.identify import Fit, fit_fopdt, fit_ipdt
+    from robustpid.tuning.loops import (
+        LinearPlant,
+        LoopSpec,
+        OpenLoopStep,
+        linear_model,
+        model_loop,
+        plant_loop,
+        run_pid,
+        step_test,
+    )
+    from robustpid.tuning.manual import GuidedResult, guided_tuning, interactive_tuning
+    from robustpid.tuning.models import FOPDT, IPDT, Model, PIDGains, ultimate_point
+    from robustpid.tuning.plants import TuningResult, UnsafeExperimentError, tune_plant
+    from robustpid.tuning.relay import RelayLoop, RelayResult, RelayTuner, relay_experiment
+    from robustpid.tuning.report import RobustnessReport, robustness_report
+    from robustpid.tuning.rules import (
+        PROMISED_MS,
+        amigo,
+        lambda_tuning,
+        model_rule,
+        pole_placement_double_integrator,
+        pole_placement_unstable_second_order,
+        simc,
+        ultimate_rule,
+    )
+
+# name -> submodule: the names are imported when first used, so that ``robustpid tune``'s
+# parser (robustpid.tuning.command, standard library) does not load numpy for every command
+_EXPORTS = {
+    "Fit": "identify",
+    "fit_fopdt": "identify",
+    "fit_ipdt": "identify",
+    "LinearPlant": "loops",
+    "LoopSpec": "loops",
+    "OpenLoopStep": "loops",
+    "linear_model": "loops",
+    "model_loop": "loops",
+    "plant_loop": "loops",
+    "run_pid": "loops",
+    "step_test": "loops",
+    "GuidedResult": "manual",
+    "guided_tuning": "manual",
+    "interactive_tuning": "manual",
+    "FOPDT": "models",
+    "IPDT": "models",
+    "Model": "models",
+    "PIDGains": "models",
+    "ultimate_point": "models",
+    "TuningResult": "plants",
+    "UnsafeExperimentError": "plants",
+    "tune_plant": "plants",
+    "RelayLoop": "relay",
+    "RelayResult": "relay",
+    "RelayTuner": "relay",
+    "relay_experiment": "relay",
+    "RobustnessReport": "report",
+    "robustness_report": "report",
+    "PROMISED_MS": "rules",
+    "amigo": "rules",
+    "lambda_tuning": "rules",
+    "model_rule": "rules",
+    "pole_placement_double_integrator": "rules",
+    "pole_placement_unstable_second_order": "rules",
+    "simc": "rules",
+    "ultimate_rule": "rules",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "FOPDT",

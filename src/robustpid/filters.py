@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+from robustpid.pid import _finite as _check_finite
+
 __all__ = ["LowPass", "Notch", "SlewLimiter", "lowpass_alpha", "wrap_angle"]
 
 _TWO_PI = 2.0 * math.pi
@@ -36,15 +38,6 @@ def wrap_angle(angle: float) -> float:
     if wrapped == -math.pi:
         return math.pi
     return wrapped
-
-
-def _check_finite(name: str, value: object) -> float:
-    if isinstance(value, (bool, str, bytes, complex)) or not hasattr(value, "__float__"):
-        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
-    v = float(value)  # type: ignore[arg-type]
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {v!r}")
-    return v
 
 
 def _check_positive(name: str, value: object) -> float:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from robustpid.bench.metrics import stabilization_times
 from robustpid.pid import ANTI_WINDUP_STRATEGIES, PID
 from robustpid.plants import Altitude, AltitudeParams
 from robustpid.plotting import _pyplot
@@ -64,17 +65,7 @@ def windup_climb(
     if len(reached) == 0:
         return {"overshoot_m": 0.0, "recovery_s": math.inf, "reach_s": math.inf}, res
     t0 = t[reached[0]]
-    inside = np.abs(z - target) <= 0.1
-    recovery = math.inf
-    start = None
-    for ti, ok in zip(t[reached[0] :], inside[reached[0] :], strict=True):
-        if ok:
-            start = ti if start is None else start
-            if ti - start >= 1.0:
-                recovery = start - t0
-                break
-        else:
-            start = None
+    (recovery,) = stabilization_times(t, z - target, [t0], band=0.1, hold=1.0)
     return {
         "overshoot_m": float(max(0.0, z.max() - target)),
         "recovery_s": float(recovery),

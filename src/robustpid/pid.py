@@ -598,7 +598,10 @@ class PID:
 
     @integrator_hold.setter
     def integrator_hold(self, value: bool) -> None:
-        self._hold = bool(value)
+        hold = bool(value)
+        if hold is self._hold:  # set every tick (e.g. "while landed"): no recompilation
+            return
+        self._hold = hold
         self._compile()
 
     # ------------------------------------------------------------------ state

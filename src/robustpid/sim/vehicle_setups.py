@@ -52,9 +52,7 @@ _ALTITUDE_ZONE = 0.1  # [m] the altitude integral only trims within this band
 
 def _integral_zone(pid: PID, error: float, zone: float) -> None:
     """Hold ``pid``'s integral while ``|error| > zone``: a climb does not wind it up."""
-    hold = abs(error) > zone
-    if hold != pid.integrator_hold:
-        pid.integrator_hold = hold
+    pid.integrator_hold = abs(error) > zone
 
 
 def _as_function(value: SetpointLike | None, default: float) -> Callable[[float], float]:

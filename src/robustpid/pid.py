@@ -599,9 +599,9 @@ class PID:
     @integrator_hold.setter
     def integrator_hold(self, value: bool) -> None:
         hold = bool(value)
-        if hold is self._hold:  # set every tick (e.g. "while landed"): no recompilation
+        if hold == self._hold:  # set every tick (e.g. "while landed"): no recompilation
             return
-        self._hold = hold
+        self._hold: bool = hold
         self._compile()
 
     # ------------------------------------------------------------------ state

@@ -222,11 +222,7 @@ class CascadeLoop:
         sig = result.signals
         outer = self.cascade.levels[0].name
         err = sig[f"{self.name}.setpoint"] - sig[f"{self.name}.{outer}.measurement"]
-        out = {
-            f"{self.name}.rms_error": float(np.sqrt(np.mean(err**2))),
-            f"{self.name}.max_abs_error": float(np.max(np.abs(err))),
-            f"{self.name}.final_abs_error": float(abs(err[-1])),
-        }
+        out = {f"{self.name}.{k}": v for k, v in _tracking(err).items()}
         for lv in self.cascade.levels:
             key = f"{self.name}.{lv.name}"
             out[f"{key}.max_abs_measurement"] = float(np.max(np.abs(sig[f"{key}.measurement"])))
@@ -487,13 +483,16 @@ def metrics_of(result: SimResult, loop: str = "pid") -> dict[str, Any]:
     """Tracking figures of one PID loop of a run: RMS, max and final error, saturation share."""
     sp = result.signals[f"{loop}.setpoint"]
     m = result.signals[f"{loop}.measurement"]
-    err = sp - m
     sat = result.signals[f"{loop}.saturated"]
+    return {**_tracking(sp - m), "saturated_share": float(np.mean(sat != 0))}
+
+
+def _tracking(err: np.ndarray) -> dict[str, float]:
+    # RMS, largest and final absolute error of a tracking error signal
     return {
         "rms_error": float(np.sqrt(np.mean(err**2))),
         "max_abs_error": float(np.max(np.abs(err))),
         "final_abs_error": float(abs(err[-1])),
-        "saturated_share": float(np.mean(sat != 0)),
     }
 
 

@@ -59,6 +59,11 @@ def _as_function(value: SetpointLike | None, default: float) -> Callable[[float]
     return as_function(default if value is None else value)
 
 
+def _tilt_array(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
+    # robustpid.vehicles.tilt_of over arrays: the body z axis from the vertical [rad]
+    return np.arccos(np.clip(1.0 - 2.0 * (qx**2 + qy**2), -1.0, 1.0))
+
+
 def _position_metrics(
     result: SimResult, name: str, axes: Sequence[str], tilt: np.ndarray, motors: np.ndarray
 ) -> dict[str, Any]:
@@ -443,7 +448,7 @@ class QuadrotorCascadeLoop:
         at any controller tick (latched while running) or recorded sample.
         """
         qx, qy = result.state("qx"), result.state("qy")
-        tilt = np.arccos(np.clip(1.0 - 2.0 * (qx**2 + qy**2), -1.0, 1.0))
+        tilt = _tilt_array(qx, qy)
         cmd = result.u
         top = self.params.omega_max
         at_limit = np.any((cmd <= 0.0) | (cmd >= top * (1.0 - 1e-9)), axis=1)

@@ -47,6 +47,8 @@ def plot_quadrotor(
     """
     import numpy as np
 
+    from robustpid.sim.vehicle_setups import _tilt_array
+
     plt = _pyplot()
     name = _prefix(result)
     if omega_max is None:
@@ -62,11 +64,11 @@ def plot_quadrotor(
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
     qx, qy = result.state("qx"), result.state("qy")
-    tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (qx**2 + qy**2), -1.0, 1.0)))
+    tilt = np.degrees(_tilt_array(qx, qy))
     axes[3].plot(t, tilt, "C3", lw=1.2, label="tilt")
     if f"{name}.qx_sp" in result.signals:
         sx, sy = result.signals[f"{name}.qx_sp"], result.signals[f"{name}.qy_sp"]
-        tilt_sp = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (sx**2 + sy**2), -1.0, 1.0)))
+        tilt_sp = np.degrees(_tilt_array(sx, sy))
         axes[3].plot(t, tilt_sp, "k--", lw=1.0, label="tilt setpoint")
     axes[3].set_ylabel("tilt [deg]")
     axes[3].legend(loc="best", fontsize=8)

@@ -626,10 +626,18 @@ def rate_gains(
     return (kp, integral_ratio * kp, kd)
 
 
-_CF = QuadrotorParams()
-_ROLL_GAINS = rate_gains(_CF.ixx, _CF.motor_tau, 70.0)
-_PITCH_GAINS = rate_gains(_CF.iyy, _CF.motor_tau, 70.0)
-_YAW_GAINS = rate_gains(_CF.izz, _CF.motor_tau, 40.0)
+def _default_rate_gains(
+    p: QuadrotorParams,
+) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
+    # roll, pitch and yaw rate gains for 70, 70 and 40 rad/s of rate bandwidth
+    return (
+        rate_gains(p.ixx, p.motor_tau, 70.0),
+        rate_gains(p.iyy, p.motor_tau, 70.0),
+        rate_gains(p.izz, p.motor_tau, 40.0),
+    )
+
+
+_ROLL_GAINS, _PITCH_GAINS, _YAW_GAINS = _default_rate_gains(QuadrotorParams())
 
 
 class RateStatus(NamedTuple):
@@ -1019,9 +1027,7 @@ class QuadrotorCascade:
         )
         self.attitude = attitude or AttitudeControl()
         self.rate = rate or RateControl(
-            rate_gains(p.ixx, p.motor_tau, 70.0),
-            rate_gains(p.iyy, p.motor_tau, 70.0),
-            rate_gains(p.izz, p.motor_tau, 40.0),
+            *_default_rate_gains(p),
             torque_limits=(
                 2.0 * p.arm_xy * p.thrust_max,
                 2.0 * p.arm_xy * p.thrust_max,

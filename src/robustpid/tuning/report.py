@@ -113,7 +113,7 @@ class RobustnessReport:
         return "\n".join(lines)
 
 
-def _derivative_tf(gains: PIDGains, cutoff_hz: float | None) -> float:
+def _derivative_tf(cutoff_hz: float | None) -> float:
     # the derivative filter's time constant [s]
     return 0.0 if cutoff_hz is None else 1.0 / (2.0 * math.pi * cutoff_hz)
 
@@ -123,7 +123,7 @@ def controller_response(
 ) -> np.ndarray:
     """``C(j w) = kp + ki/(j w) + kd j w / (Tf j w + 1)``, ``Tf = 1/(2 pi f_c)``, at ``omega``."""
     s = 1j * np.asarray(omega, dtype=float)
-    tf = _derivative_tf(gains, derivative_cutoff_hz)
+    tf = _derivative_tf(derivative_cutoff_hz)
     return np.asarray(gains.kp + gains.ki / s + gains.kd * s / (tf * s + 1.0))
 
 
@@ -144,14 +144,19 @@ def step_metrics(t: np.ndarray, y: np.ndarray, target: float) -> dict[str, float
     above90 = np.nonzero(yn >= 0.9)[0]
     rise = float(t[above90[0]] - t[above10[0]]) if above10.size and above90.size else math.inf
     overshoot = max(0.0, float(np.max(yn)) - 1.0) * 100.0
-    outside = np.nonzero(np.abs(yn - 1.0) > 0.02)[0]
-    if outside.size == 0:
-        settle = 0.0
-    elif outside[-1] == len(y) - 1:
-        settle = math.inf
-    else:
-        settle = float(t[outside[-1] + 1] - t[0])
+    settle = _settling_time(t, np.abs(yn - 1.0) > 0.02)
     return {**out, "rise_time_s": rise, "overshoot_pct": overshoot, "settling_time_s": settle}
+
+
+def _settling_time(t: np.ndarray, outside: np.ndarray) -> float:
+    # from the start to the first sample after the last one outside the band [s]: 0 if none is
+    # outside, inf if the last is
+    idx = np.nonzero(outside)[0]
+    if idx.size == 0:
+        return 0.0
+    if idx[-1] == len(outside) - 1:
+        return math.inf
+    return float(t[idx[-1] + 1] - t[0])
 
 
 def _load_metrics(t: np.ndarray, y: np.ndarray, load: float) -> dict[str, float]:
@@ -161,13 +166,7 @@ def _load_metrics(t: np.ndarray, y: np.ndarray, load: float) -> dict[str, float]
     i = int(np.argmax(np.abs(y)))
     peak = float(y[i])
     band = 0.02 * abs(peak)
-    outside = np.nonzero(np.abs(y) > band)[0]
-    if outside.size == 0:
-        settle = 0.0
-    elif outside[-1] == len(y) - 1:
-        settle = math.inf
-    else:
-        settle = float(t[outside[-1] + 1] - t[0])
+    settle = _settling_time(t, np.abs(y) > band)
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     return {
         "peak": peak,
@@ -252,7 +251,7 @@ def robustness_report(
 
     if derivative_on not in ("measurement", "error"):
         raise ValueError('derivative_on must be "measurement" or "error"')
-    tf = _derivative_tf(gains, derivative_cutoff_hz)
+    tf = _derivative_tf(derivative_cutoff_hz)
     s = control.tf("s")
     c_cont = gains.kp + gains.ki / s + gains.kd * s / (tf * s + 1.0)
     g_pade = model.lti(pade_order)

@@ -278,6 +278,19 @@ def test_position_control_limits_velocity_tilt_and_thrust():
     assert pc.status.saturation[2] == 1
 
 
+def test_new_thrust_limits_move_the_vertical_acceleration_limits_with_them():
+    pc = PositionControl()
+    m, g = pc.mass, pc.gravity
+    lo, hi = pc.thrust_limits
+    assert pc.vz_pid.output_limits == pytest.approx((lo / m - g, hi / m - g))
+    pc.set_thrust_limits((0.1, 0.4))
+    assert pc.vz_pid.output_limits == pytest.approx((0.1 / m - g, 0.4 / m - g))
+    # a full climb now asks for no more than the new maximum
+    pc.update((0.0, 0.0, 50.0), (0.0, 0.0, 1.0), (0.0, 0.0, -5.0), 0.02)
+    assert pc.status.thrust_vector[2] == pytest.approx(0.4)
+    assert pc.vz_pid.last_output <= 0.4 / m - g + 1e-12
+
+
 def test_velocity_integrator_does_not_wind_while_the_collective_is_cut():
     pc = PositionControl()
     pc.set_saturation(False, 1)  # the mixer could not give more collective

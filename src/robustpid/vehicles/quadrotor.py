@@ -274,14 +274,12 @@ class PositionControl:
         self.max_velocity_up = float(max_velocity_up)  # [m/s]
         self.max_velocity_down = float(max_velocity_down)  # [m/s]
         self.set_max_tilt(max_tilt)
-        self.set_thrust_limits(thrust_limits)
         a_xy = float(max_acceleration_xy)  # [m/s^2]
-        a_up = self.thrust_limits[1] / mass - gravity
-        a_down = self.thrust_limits[0] / mass - gravity
         # -- the velocity PIDs [m/s] -> [m/s^2]
         self.vx_pid = PID(*velocity_gains_xy, output_limits=(-a_xy, a_xy))
         self.vy_pid = PID(*velocity_gains_xy, output_limits=(-a_xy, a_xy))
-        self.vz_pid = PID(*velocity_gains_z, output_limits=(a_down, a_up))
+        self.vz_pid = PID(*velocity_gains_z)
+        self.set_thrust_limits(thrust_limits)  # and the vertical acceleration limits from them
         self.reset()
 
     # -- setters
@@ -298,6 +296,8 @@ class PositionControl:
         if not 0.0 <= lo < hi:
             raise ValueError("thrust_limits must satisfy 0 <= min < max")
         self.thrust_limits = (lo, hi)
+        g = self.gravity
+        self.vz_pid.output_limits = (lo / self.mass - g, hi / self.mass - g)
 
     def set_saturation(self, horizontal: bool, vertical: int) -> None:
         """Report the saturation of the levels below.

@@ -6,8 +6,9 @@ import argparse
 import importlib.util
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 __all__ = ["main"]
 
@@ -83,6 +84,20 @@ def _progress(done: int, total: int) -> None:
     sys.stderr.flush()
 
 
+def _emit(
+    args: argparse.Namespace,
+    report: dict[str, Any],
+    table: str,
+    default: Callable[[Any], Any] | None = None,
+) -> None:
+    # a benchmark's table on stdout, and its report as --json and the table as --markdown
+    print(table)
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2, default=default) + "\n")
+    if args.markdown:
+        Path(args.markdown).write_text(table + "\n")
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     if args.target == "pendulum":
         from robustpid.bench.pendulum import run_benchmark
@@ -100,11 +115,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             progress=None if args.quiet else _progress,
         )
         table = format_table(report)
-        print(table)
-        if args.json:
-            Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
-        if args.markdown:
-            Path(args.markdown).write_text(table + "\n")
+        _emit(args, report, table)
         if args.plots:
             out = Path(args.plots)
             out.mkdir(parents=True, exist_ok=True)
@@ -117,11 +128,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
         report = run_altitude_bench(args.plots or None)
         table = format_altitude(report)
-        print(table)
-        if args.json:
-            Path(args.json).write_text(json.dumps(report, indent=2, default=str) + "\n")
-        if args.markdown:
-            Path(args.markdown).write_text(table + "\n")
+        _emit(args, report, table, default=str)
         if args.plots:
             print(
                 f"plots: {Path(args.plots) / 'altitude_windup.png'}, "
@@ -132,11 +139,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
     report = run_quadrotor_bench(args.seeds)
     table = format_quadrotor_bench(report)
-    print(table)
-    if args.json:
-        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
-    if args.markdown:
-        Path(args.markdown).write_text(table + "\n")
+    _emit(args, report, table)
     return 0
 
 

@@ -47,13 +47,13 @@ class Fit:
     noise_std: float
 
 
-def _step_of(t: np.ndarray, u: np.ndarray) -> tuple[float, float, float]:
+def _step_of(t: np.ndarray, u: np.ndarray) -> tuple[float, float]:
     du = np.abs(np.diff(u))
     if du.size == 0 or float(du.max()) == 0.0:
         raise ValueError("the command never steps")
     k = int(np.argmax(du > 0.5 * float(du.max()))) + 1
     size = float(np.mean(u[k:]) - np.mean(u[:k]))
-    return float(t[k]), size, float(np.mean(u[:k]))
+    return float(t[k]), size
 
 
 def _baseline(t: np.ndarray, y: np.ndarray, t0: float) -> tuple[float, float]:
@@ -61,6 +61,18 @@ def _baseline(t: np.ndarray, y: np.ndarray, t0: float) -> tuple[float, float]:
     if before.size < 3:
         return float(y[0]), 0.0
     return float(np.mean(before)), float(np.std(before))
+
+
+def _normalised_step(
+    t: np.ndarray, u: np.ndarray, y: np.ndarray
+) -> tuple[float, float, float, float, np.ndarray, np.ndarray]:
+    # the step's time and size, the baseline and its noise, and the response per unit of
+    # step against the time since it: (t0, du, y0, noise, ta, dy)
+    t, u, y = (np.asarray(a, dtype=float) for a in (t, u, y))
+    t0, du = _step_of(t, u)
+    y0, noise = _baseline(t, y, t0)
+    after = t >= t0
+    return t0, du, y0, noise, t[after] - t0, (y[after] - y0) / du
 
 
 def fit_fopdt(t: np.ndarray, u: np.ndarray, y: np.ndarray) -> Fit:
@@ -82,11 +94,7 @@ def fit_fopdt(t: np.ndarray, u: np.ndarray, y: np.ndarray) -> Fit:
     """
     from scipy.optimize import least_squares
 
-    t, u, y = (np.asarray(a, dtype=float) for a in (t, u, y))
-    t0, du, _ = _step_of(t, u)
-    y0, noise = _baseline(t, y, t0)
-    after = t >= t0
-    ta, dy = t[after] - t0, (y[after] - y0) / du
+    t0, du, y0, noise, ta, dy = _normalised_step(t, u, y)
     n_tail = max(3, dy.size // 10)
     k0 = float(np.mean(dy[-n_tail:]))
     if k0 == 0.0:
@@ -102,7 +110,7 @@ def fit_fopdt(t: np.ndarray, u: np.ndarray, y: np.ndarray) -> Fit:
         k, tc, lag = p
         return np.asarray(k * -np.expm1(-np.clip(ta - lag, 0.0, None) / tc) - dy)
 
-    span = float(ta[-1]) if ta.size else 1.0
+    span = float(ta[-1])
     sol = least_squares(
         residual,
         x0=[k0, T0, L0],
@@ -127,11 +135,7 @@ def fit_ipdt(t: np.ndarray, u: np.ndarray, y: np.ndarray) -> Fit:
     """
     from scipy.optimize import least_squares
 
-    t, u, y = (np.asarray(a, dtype=float) for a in (t, u, y))
-    t0, du, _ = _step_of(t, u)
-    y0, noise = _baseline(t, y, t0)
-    after = t >= t0
-    ta, dy = t[after] - t0, (y[after] - y0) / du
+    t0, du, y0, noise, ta, dy = _normalised_step(t, u, y)
     half = ta >= 0.5 * float(ta[-1])
     slope, icpt = np.polyfit(ta[half], dy[half], 1)
     if slope == 0.0:

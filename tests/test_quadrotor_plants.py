@@ -314,7 +314,6 @@ def test_ground_contact():
 @pytest.mark.parametrize("name", ["planar_quadrotor", "quadrotor"])
 def test_hover_setup_takes_off_and_holds_one_metre(name):
     np = pytest.importorskip("numpy")
-    import robustpid.sim.vehicle_setups  # noqa: F401  (registers the setups)
     from robustpid.sim import Controller, default_simulator, simulate
 
     sim, _ = default_simulator(name)

@@ -3,7 +3,6 @@
 Needs numpy (``pip install 'robustpid[sim]'``).
 """
 
-from robustpid.sim import vehicle_setups  # noqa: F401  (registers the quadrotor setups)
 from robustpid.sim.core import (
     CascadeLoop,
     Controller,

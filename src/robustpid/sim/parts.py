@@ -25,6 +25,7 @@ __all__ = [
     "RandomKicks",
     "Sensor",
     "StepDisturbance",
+    "steps",
 ]
 
 
@@ -382,3 +383,19 @@ class Hold(Disturbance):
 
 #: A setpoint: a constant, or a function of time [s].
 SetpointLike = float | Callable[[float], float]
+
+
+def steps(*points: tuple[float, float]) -> Callable[[float], float]:
+    """A piecewise-constant setpoint: ``steps((0, a), (2, b))`` is a from 0 s and b from 2 s."""
+    pts = sorted(points)
+
+    def setpoint(t: float) -> float:
+        value = pts[0][1]
+        for start, v in pts:
+            if t >= start:
+                value = v
+            else:
+                break
+        return value
+
+    return setpoint

@@ -14,25 +14,10 @@ from robustpid.controllers import cartpole_cascade
 from robustpid.pid import PID
 from robustpid.plants import Altitude, CartPole, DCMotor, Pendulum
 from robustpid.sim.core import CascadeLoop, PIDLoop, SimResult, Simulator
-from robustpid.sim.parts import Actuator, RandomKicks, Sensor, SetpointLike
+from robustpid.sim.parts import Actuator, RandomKicks, Sensor, SetpointLike, steps
+from robustpid.sim.vehicle_setups import _planar_quadrotor, _quadrotor
 
 __all__ = ["PLANTS", "default_simulator", "simulate", "steps"]
-
-
-def steps(*points: tuple[float, float]) -> Callable[[float], float]:
-    """A piecewise-constant setpoint: ``steps((0, a), (2, b))`` is a from 0 s and b from 2 s."""
-    pts = sorted(points)
-
-    def setpoint(t: float) -> float:
-        value = pts[0][1]
-        for start, v in pts:
-            if t >= start:
-                value = v
-            else:
-                break
-        return value
-
-    return setpoint
 
 
 def _pendulum(seed: int, setpoint: SetpointLike | None) -> tuple[Simulator, list[float]]:
@@ -147,19 +132,12 @@ _SETUPS: dict[str, Callable[[int, SetpointLike | None], tuple[Simulator, list[fl
     "pendulum": _pendulum,
     "cartpole": _cartpole,
     "dc_motor": _dc_motor,
+    "planar_quadrotor": _planar_quadrotor,
+    "quadrotor": _quadrotor,
 }
 
 #: Names accepted by :func:`simulate` and ``robustpid sim``.
 PLANTS: tuple[str, ...] = tuple(_SETUPS)
-
-
-def register_setup(
-    name: str, factory: Callable[[int, SetpointLike | None], tuple[Simulator, list[float]]]
-) -> None:
-    """Add a named setup (used by the vehicle controllers' module for the quadrotors)."""
-    global PLANTS
-    _SETUPS[name] = factory
-    PLANTS = tuple(_SETUPS)
 
 
 def default_simulator(

@@ -1,13 +1,12 @@
-"""Quadrotor controllers, their registered default closed loops and the 6-DOF scenarios.
+"""Quadrotor controllers, their default closed loops and the 6-DOF scenarios.
 
 The 6-DOF quadrotor flies the full cascade of :mod:`robustpid.vehicles.quadrotor` (position
 50 Hz -> attitude 250 Hz -> body rate 1 kHz -> mixer) through :class:`QuadrotorCascadeLoop`;
 :func:`quadrotor_scenario` builds the demonstrations (``steps``, ``square``,
 ``tilt-recovery``). The planar quadrotor keeps its small hand-written stack of
-:class:`~robustpid.PID` loops (:class:`PlanarQuadrotorHover`). Importing this module
-registers ``"planar_quadrotor"`` and ``"quadrotor"`` with
-:func:`robustpid.sim.setups.register_setup`; ``simulate("quadrotor", 10)`` then takes off from
-the ground and hovers at 1 m in a gust.
+:class:`~robustpid.PID` loops (:class:`PlanarQuadrotorHover`). Its setups are
+``"planar_quadrotor"`` and ``"quadrotor"`` of :mod:`robustpid.sim.setups`:
+``simulate("quadrotor", 10)`` takes off from the ground and hovers at 1 m in a gust.
 
 Gains of the hand-written stacks are placed on each vehicle's linearisation at hover (stated
 per controller): altitude ``w_n = 3-4 rad/s``, horizontal position ``w_n = 1.5 rad/s``,
@@ -32,8 +31,7 @@ from robustpid.plants.base import Plant
 from robustpid.plants.planar_quadrotor import PlanarQuadrotor
 from robustpid.plants.quadrotor import Quadrotor
 from robustpid.sim.core import SimResult, Simulator, as_function
-from robustpid.sim.parts import Actuator, Gust, Sensor, SetpointLike
-from robustpid.sim.setups import register_setup, steps
+from robustpid.sim.parts import Actuator, Gust, Sensor, SetpointLike, steps
 from robustpid.vehicles.quadrotor import QuadrotorCascade
 
 __all__ = [
@@ -590,7 +588,3 @@ def quadrotor_scenario(
     if gust_sigma is not None:
         sigma = gust_sigma
     return _quadrotor_simulator(ctrl, seed, sigma, 0.0, record_hz), x0, seconds
-
-
-register_setup("planar_quadrotor", _planar_quadrotor)
-register_setup("quadrotor", _quadrotor)

@@ -397,38 +397,41 @@ def linear_model(
 
 
 def _pendulum() -> LoopSpec:
+    from robustpid.bench.pendulum import RIG  # the benchmark rig's motor and sensors
     from robustpid.plants import Pendulum
 
-    p = Pendulum().params
-    lag = 0.005
+    p = RIG.params
+    lag = RIG.motor_lag_s
+    limit = RIG.torque_limit
+    count = 2 * math.pi / RIG.encoder_counts
 
     def sensors() -> dict[str, Sensor]:
         return {
-            "theta": Sensor(resolution=2 * math.pi / 4096),
-            "omega": Sensor(noise_std=0.05, bias=0.01),
+            "theta": Sensor(resolution=count),
+            "omega": Sensor(noise_std=RIG.gyro_noise, bias=RIG.gyro_bias),
         }
 
-    model = linear_model(Pendulum(), [0.0, 0.0], [0.0], "torque", "theta", lag_s=lag,
+    model = linear_model(Pendulum(p), [0.0, 0.0], [0.0], "torque", "theta", lag_s=lag,
                          delay=0.5e-3)  # fmt: skip
     return LoopSpec(
         name="pendulum",
-        plant=Pendulum,
+        plant=lambda: Pendulum(p),
         measurement="theta",
         command="torque",
         x0=[0.0, 0.0],
-        rate_hz=1000.0,
-        physics_hz=2000.0,
-        actuator=lambda: Actuator(limits=(-1.0, 1.0), lag_s=lag),
+        rate_hz=RIG.control_hz,
+        physics_hz=RIG.physics_hz,
+        actuator=lambda: Actuator(limits=(-limit, limit), lag_s=lag),
         sensors=sensors,
-        noise_std=2 * math.pi / 4096,
+        noise_std=count,
         rate_output="omega",
         load_channel="torque",
         load_size=0.2,
-        step_size=math.radians(5.0),
+        step_size=math.radians(RIG.setpoint_deg),
         bump=0.0,
         relay_amplitude=0.0,
         safe_deviation=math.radians(30.0),
-        output_limits=(-1.0, 1.0),
+        output_limits=(-limit, limit),
         duration=3.0,
         model=model,
         notes=[

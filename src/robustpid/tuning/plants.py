@@ -140,9 +140,8 @@ def tune_plant(name: str, method: str = "model", *, seed: int = 0) -> TuningResu
 
 
 def _pendulum(method: str) -> TuningResult:
-    from robustpid.plants import Pendulum
+    from robustpid.bench.pendulum import RIG
 
-    spec = plant_loop("pendulum")
     if method != "model":
         why = {
             "relay": "a relay cannot hold an unstable plant: the pendulum falls between two "
@@ -152,10 +151,9 @@ def _pendulum(method: str) -> TuningResult:
             "destabilises: the four-step procedure needs a P-stable plant",
         }[method]
         raise UnsafeExperimentError(f"pendulum: {why}; use --method model (pole placement)")
-    p = Pendulum().params
-    gains = pole_placement_unstable_second_order(
-        p.mass * p.length**2, p.mass * p.gravity * p.length
-    )
+    spec = plant_loop("pendulum")
+    p = RIG.params
+    gains = pole_placement_unstable_second_order(p.inertia, p.mass * p.gravity * p.length)
     return TuningResult(
         "pendulum", "model", "angle", gains, _report(spec, gains),
         {"rule": "pole placement, PD poles at 15 rad/s, zeta 0.7, ki = kp wn / 10"},

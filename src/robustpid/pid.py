@@ -25,6 +25,7 @@ _TWO_PI = 2.0 * math.pi
 ANTI_WINDUP_STRATEGIES = ("none", "clamp", "conditional", "back_calculation")
 #: Names accepted by ``PID(dt_policy=...)``.
 DT_POLICIES = ("measured", "nominal", "clamped")
+_DERIVATIVE_ON = ("measurement", "error")
 
 _AW_NONE, _AW_CLAMP, _AW_CONDITIONAL, _AW_BACK = 0, 1, 2, 3
 _DT_MEASURED, _DT_NOMINAL, _DT_CLAMPED = 0, 1, 2
@@ -241,7 +242,6 @@ class PID:
         "_hold",
         "_i_max",
         "_i_min",
-        "_init_args",
         "_integral",
         "_last_output",
         "_last_time",
@@ -303,7 +303,7 @@ class PID:
         gains = (_gain("kp", kp), _gain("ki", ki), _gain("kd", kd))
         b = _finite("setpoint_weight", setpoint_weight)
         self._aw = _choice("anti_windup", anti_windup, ANTI_WINDUP_STRATEGIES)
-        self._d_on_error = _choice("derivative_on", derivative_on, ("measurement", "error")) == 1
+        self._d_on_error = _choice("derivative_on", derivative_on, _DERIVATIVE_ON) == 1
         self._cutoff_hz = _optional_positive("derivative_cutoff_hz", derivative_cutoff_hz)
         self._omega = 0.0 if self._cutoff_hz is None else _TWO_PI * self._cutoff_hz
         self._tt_user = _optional_positive("tracking_time", tracking_time)
@@ -339,11 +339,6 @@ class PID:
         self._i_min = self._i_max = 0.0
         self._set_output_limits(output_limits)
         self._set_integral_limits(integral_limits)
-        self._init_args = {
-            "anti_windup": anti_windup,
-            "derivative_on": derivative_on,
-            "dt_policy": dt_policy,
-        }
         self._gains = (*gains, b)
         self._target = self._gains
         self._tt_inv = self._tracking_inverse(self._gains)
@@ -566,7 +561,6 @@ class PID:
     @anti_windup.setter
     def anti_windup(self, value: str) -> None:
         self._aw = _choice("anti_windup", value, ANTI_WINDUP_STRATEGIES)
-        self._init_args["anti_windup"] = value
         self._compile()
 
     @property
@@ -1004,16 +998,16 @@ class PID:
         parts = [f"kp={kp!r}", f"ki={ki!r}", f"kd={kd!r}"]
         defaults = {
             "output_limits": ((None, None), self.output_limits),
-            "anti_windup": ("clamp", self._init_args["anti_windup"]),
+            "anti_windup": ("clamp", ANTI_WINDUP_STRATEGIES[self._aw]),
             "integral_limits": ((None, None), self.integral_limits),
             "tracking_time": (None, self._tt_user),
-            "derivative_on": ("measurement", self._init_args["derivative_on"]),
+            "derivative_on": ("measurement", _DERIVATIVE_ON[self._d_on_error]),
             "derivative_cutoff_hz": (None, self._cutoff_hz),
             "setpoint_weight": (1.0, b),
             "output_rate_limit": (None, self.output_rate_limit),
             "feedforward": (0.0, self._ff),
             "error_map": (None, self._error_map),
-            "dt_policy": ("measured", self._init_args["dt_policy"]),
+            "dt_policy": ("measured", DT_POLICIES[self._dt_policy]),
             "nominal_dt": (None, self._nominal_dt),
             "dt_limits": (
                 None,

@@ -67,10 +67,14 @@ class Level:
         self.rate_hz = float(rate_hz)
         self.reverse = bool(reverse)
         self._divider = 1
+        self._clear()
+
+    def _clear(self) -> None:
+        # the level's own state, as new (its PID is reset by its owner)
         self._blocked = 0
         self._dt_sum = 0.0
         self.setpoint = self.measurement = 0.0
-        self.output = pid.last_output
+        self.output = self.pid.last_output
         self.ticks = 0
 
     @property
@@ -130,11 +134,7 @@ class Cascade:
         """Reset every level's PID and the tick counter."""
         for lv in self.levels:
             lv.pid.reset()
-            lv._dt_sum = 0.0
-            lv._blocked = 0
-            lv.ticks = 0
-            lv.output = lv.pid.last_output
-            lv.setpoint = lv.measurement = 0.0
+            lv._clear()
         self._count = 0
         self._downstream = 0
 

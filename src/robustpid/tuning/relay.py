@@ -183,6 +183,11 @@ class RelayTuner:
     After it stops, ``update`` returns ``bias``: hand the loop to a controller (e.g. one with
     ``result.gains()`` and ``starting_output=bias``). Non-finite measurements and ``dt`` are
     counted and ignored; three in a row stop the experiment (``"bad_measurement"``).
+
+    The tick that closes a relay period is the slow one: it takes the first harmonic over the
+    period's samples, in pure Python (measured: 0.8 us a tick at p50, 222 us on that tick for a
+    0.55 s period at 1 kHz, so about 0.4 us per sample of the period). Leave that much slack in
+    the loop, or tune at a lower rate.
     """
 
     def __init__(

@@ -18,7 +18,7 @@ class AltitudeParams:
     "System Identification of the Crazyflie 2.0 Nano Quadrocopter" (ETH Zürich, 2015); the
     vertical drag 7.7e-3 kg/s derived from Förster's rotor-drag coefficient at hover. The thrust
     limits and the motor lag (0.03 s, the UTIAS drone-models value, not identified) belong to the
-    actuator: :func:`robustpid.sim.default_setup` uses them.
+    actuator: :func:`robustpid.sim.default_simulator` uses them.
 
     Checked at construction: ``mass`` and ``thrust_max`` finite and > 0; ``gravity``,
     ``drag`` and ``motor_tau`` finite and >= 0 (``motor_tau = 0``: no lag).

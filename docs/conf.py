@@ -21,7 +21,7 @@ import robustpid  # noqa: E402
 
 project = "robustpid"
 author = "robustpid developers"
-copyright = "robustpid developers, MIT licence"  # noqa: A001
+copyright = "robustpid developers, MIT licence"
 release = robustpid.__version__
 version = release
 

@@ -1,5 +1,5 @@
-"""Every Python example in the README runs as written; every name, import, path and command it
-mentions exists."""
+"""Every Python example in the README and the guides runs as written; every name, import, path and
+command they mention exists."""
 
 from __future__ import annotations
 
@@ -11,20 +11,31 @@ from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+from docpages import PAGES, README, ROOT, command_directives, joined
+
+BLOCKS = [
+    (page, code)
+    for page in PAGES
+    for code in re.findall(r"```python\n(.*?)```", page.read_text(), flags=re.S)
+]
 
 
-@pytest.mark.parametrize("code", BLOCKS, ids=[f"block{i}" for i in range(len(BLOCKS))])
-def test_readme_example_runs(code: str) -> None:
+@pytest.mark.parametrize(
+    ("page", "code"), BLOCKS, ids=[f"{p.stem}-block{i}" for i, (p, _) in enumerate(BLOCKS)]
+)
+def test_readme_example_runs(page: Path, code: str) -> None:
     pytest.importorskip("numpy")
-    exec(compile(code, str(README), "exec"), {"__name__": "readme_example"})
+    exec(compile(code, str(page), "exec"), {"__name__": "readme_example"})
 
 
-# --- every name, import, path and command the README mentions exists -------------------------
+def test_every_page_is_read() -> None:
+    assert README in PAGES and len(PAGES) > 5  # the README and the guides
+    assert len(BLOCKS) >= 8  # every example of the pages, wherever it lives
 
-ROOT = README.parent
-TEXT = README.read_text()
+
+# --- every name, import, path and command the README and the guides mention exists ----------
+
+TEXT = joined(PAGES)
 PROSE = re.sub(r"```.*?```", "", TEXT, flags=re.S)  # the text outside the fenced blocks
 SPANS = list(dict.fromkeys(re.findall(r"`([^`\n]+)`", PROSE)))
 #: The modules whose public names the README may mention without their module.
@@ -49,6 +60,7 @@ NOT_API = {
     "__slots__": "a Python feature",
     "obj.update": "any object's update",
     "LICENSE": "a file (test_readme_paths_exist)",
+    "CHANGELOG.md": "a file (test_readme_paths_exist)",
     "ln": "a formula: the natural logarithm",
     "quadrotor_gusts.png": "a file that bench quadrotor --plots writes",
     "quadrotor_gust_G.png": "the files that bench quadrotor --plots writes, one per gust level",
@@ -199,9 +211,9 @@ def test_readme_bare_names_are_robustpid_names() -> None:
 
 def test_readme_paths_exist() -> None:
     scripts = [w for s in SPANS if s.startswith("python") for w in s.split() if w.endswith(".py")]
-    files = [s for s in SPANS if re.fullmatch(r"[\w.][\w./-]*(/[\w.-]*|\.py)|LICENSE", s)]
+    files = [s for s in SPANS if re.fullmatch(r"[\w.][\w./-]*(/[\w.-]*|\.py|\.md)|LICENSE", s)]
     paths = list(dict.fromkeys(scripts + files))
-    assert "benchmarks/bench_loop.py" in paths and "LICENSE" in paths
+    assert "benchmarks/bench_loop.py" in paths and "LICENSE" in paths and "CHANGELOG.md" in paths
     assert "robustpid/_law.py" in paths and "tests/test_pid.py" in paths
     missing = []
     for p in paths:
@@ -252,7 +264,17 @@ def test_readme_commands_parse() -> None:
         for part in line.split("&&")
         if part.strip().startswith("robustpid ")
     ]
-    spans = [s for s in SPANS if s.startswith("robustpid ") or s.startswith("--")]
+    built = command_directives(TEXT)  # the commands the site runs, with their figures
+    assert "robustpid sim cartpole --plot cartpole.png" in built
+    commands += built
+    # in the pages' order: an option (at its first mention) belongs to the command named last
+    # before it, so a command is kept at each mention
+    ordered, options = [], set()
+    for s in re.findall(r"`([^`\n]+)`", PROSE):
+        if s.startswith("robustpid ") or (s.startswith("--") and s not in options):
+            ordered.append(s)
+            options.add(s)
+    spans = ordered
     assert "robustpid bench" in commands and "--json PATH" in spans
     parser = build_parser()
 

@@ -1,4 +1,6 @@
-"""Every deterministic figure the README prints is rerun here and compared as the README prints it.
+"""Every deterministic figure the README and the guides print is rerun here and compared as printed.
+
+The pages are read together (``docpages.PAGES``), so a figure is checked wherever it lives.
 
 Tables that a command prints (``robustpid bench``, ``bench altitude``, ``bench quadrotor``,
 ``demo --held 5``) are produced again through the functions the command calls and formatted by
@@ -25,8 +27,9 @@ pytestmark = pytest.mark.slow  # reruns every benchmark the README quotes
 
 pytest.importorskip("numpy")
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-TEXT = README.read_text()
+from docpages import PAGES, README, joined  # noqa: E402
+
+TEXT = joined(PAGES)
 LINES = TEXT.splitlines()
 #: The README's prose with every run of white space made one space (sentences wrap anywhere).
 FLAT = " ".join(TEXT.split())
@@ -430,7 +433,8 @@ def test_altitude_example_uses_the_crazyflie_of_the_plants() -> None:
 
 def test_the_pid_in_15_lines_is_15_lines() -> None:
     (title,) = [line for line in LINES if line.startswith("## The PID in ")]
-    first_block = TEXT.split("```python\n", 1)[1].split("```", 1)[0]
+    assert title in README.read_text().splitlines()  # the front page's example
+    first_block = TEXT.split(title, 1)[1].split("```python\n", 1)[1].split("```", 1)[0]
     assert title.startswith(f"## The PID in {len(first_block.splitlines())} lines:")
 
 

@@ -1,21 +1,30 @@
-"""Sphinx extension of robustpid's site: the API pages, and the examples run at build time.
+"""Sphinx extension of robustpid's site: the API pages, the figures and the examples.
 
-API pages
-    At ``builder-inited``, :func:`api_modules` walks the package: every public module (no
-    component of its name starts with an underscore) that has an ``__all__`` gets a page under
-    ``api/`` listing its names, each documented once, in the shallowest module that exports it
-    (``robustpid.PID``, not ``robustpid.pid.PID``). A module whose names are all documented higher
-    up gets no page. Moving a name between modules, or adding a module, needs no edit here;
-    :data:`SKIP` is the one list to adjust, for modules that must not be documented.
+**The API pages.** At ``builder-inited``, :func:`api_modules` walks the package: every public
+module (no component of its name starts with an underscore) that has an ``__all__`` gets a page
+under ``api/``, and each name of an ``__all__`` is documented once, on the page of the shallowest
+module that exports it (``robustpid.PID``, not ``robustpid.pid.PID``); a deeper module's page
+links to it. Moving a name between modules, or adding a module, needs no edit here; :data:`SKIP`
+is the one list to adjust, for modules that must not be documented.
 
-Examples
-    The ``example`` directive runs a script of ``examples/`` in its own process (the checkout's
-    ``src`` first on the path) and shows its source and its output. A script that exits with an
-    error, writes to stderr or times out is a warning, so a ``-W`` build fails on it::
+**The figures.** The ``command`` directive runs a ``robustpid`` command in a scratch folder while
+the site builds and shows its output and the images it wrote: every plot of the site is made by
+the command printed above it, so none can drift from the code::
 
-        ```{example} cascade.py
-        :args: --seconds 3
-        ```
+    ```{command} robustpid sim quadrotor --scenario square --plot square.png
+    :images: square.png
+    ```
+
+**The examples.** The ``example`` directive runs a script of ``examples/`` in its own process
+(the checkout's ``src`` first on the path) and shows its source and its output::
+
+    ```{example} cascade.py
+    :args: --seconds 3
+    ```
+
+A command that exits with an error, or an example that does or writes to stderr, is a warning,
+so a ``-W`` build fails on it; so is a reference to a name that does not exist
+(:func:`resolve_reference`).
 """
 
 from __future__ import annotations
@@ -26,8 +35,10 @@ import os
 import pkgutil
 import re
 import shlex
+import shutil
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -230,14 +241,23 @@ class ExampleDirective(SphinxDirective):
         try:
             proc = run_example(script, args)
         except subprocess.TimeoutExpired:
-            logger.warning("example %s ran longer than %d s", script, EXAMPLE_TIMEOUT_S,
-                           location=self.get_location())
+            logger.warning(
+                "example %s ran longer than %d s",
+                script,
+                EXAMPLE_TIMEOUT_S,
+                location=self.get_location(),
+            )
             output = "(timed out)"
         else:
             output = proc.stdout
             if proc.returncode != 0 or proc.stderr:
-                logger.warning("example %s exited with %d: %s", script, proc.returncode,
-                               proc.stderr.strip()[-2000:], location=self.get_location())
+                logger.warning(
+                    "example %s exited with %d: %s",
+                    script,
+                    proc.returncode,
+                    proc.stderr.strip()[-2000:],
+                    location=self.get_location(),
+                )
                 output += proc.stderr
         source = path.read_text()
         code = nodes.literal_block(source, source, language="python")
@@ -247,7 +267,9 @@ class ExampleDirective(SphinxDirective):
         container += nodes.paragraph("", "", nodes.strong("", f"examples/{script}"))
         container += code
         container += nodes.paragraph(
-            "", "", nodes.Text("Its output, from a run made while this page was built: "),
+            "",
+            "",
+            nodes.Text("Its output, from a run made while this page was built: "),
             nodes.literal("", command),
         )
         container += out
@@ -340,7 +362,11 @@ def _exists(target: str, modname: str, cls: str) -> bool:
     """
     candidates = [target, f"builtins.{target}"]
     if modname:
-        candidates = [f"{modname}.{cls}.{target}" if cls else "", f"{modname}.{target}", *candidates]
+        candidates = [
+            f"{modname}.{cls}.{target}" if cls else "",
+            f"{modname}.{target}",
+            *candidates,
+        ]
     for dotted in filter(None, candidates):
         try:
             _import(dotted)
@@ -410,6 +436,80 @@ def clean_signature(
     return None
 
 
+def run_command(words: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    """Run ``robustpid WORDS...`` as ``python -m robustpid`` in ``cwd``, the checkout's code."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT / "src"), env.get("PYTHONPATH")]))
+    env["MPLBACKEND"] = "Agg"
+    return subprocess.run(
+        [sys.executable, "-m", PACKAGE, *words],
+        capture_output=True,
+        text=True,
+        timeout=EXAMPLE_TIMEOUT_S,
+        env=env,
+        cwd=cwd,
+    )
+
+
+class CommandDirective(SphinxDirective):
+    """Run a ``robustpid`` command; show the command, its output and the images it wrote."""
+
+    required_arguments = 1
+    final_argument_whitespace = True
+    option_spec = {"images": directives.unchanged, "no-output": directives.flag}  # noqa: RUF012
+
+    def run(self) -> list[nodes.Node]:
+        """Run the command in a scratch folder; its output as text, its images as figures."""
+        command = self.arguments[0]
+        words = shlex.split(command)
+        if words[:1] != [PACKAGE]:
+            raise self.error(f"a command starts with {PACKAGE!r}: {command!r}")
+        images = shlex.split(self.options.get("images", ""))
+        out_dir = Path(self.env.srcdir) / "_generated"
+        out_dir.mkdir(exist_ok=True)
+        stem = self.env.docname.replace("/", "-")
+        result: list[nodes.Node] = []
+        with tempfile.TemporaryDirectory() as scratch:
+            try:
+                proc = run_command(words[1:], Path(scratch))
+            except subprocess.TimeoutExpired:
+                logger.warning(
+                    "%r ran longer than %d s",
+                    command,
+                    EXAMPLE_TIMEOUT_S,
+                    location=self.get_location(),
+                )
+                return []
+            if proc.returncode != 0:
+                logger.warning(
+                    "%r exited with %d: %s",
+                    command,
+                    proc.returncode,
+                    proc.stderr.strip()[-2000:],
+                    location=self.get_location(),
+                )
+            shown = "$ " + command + "\n" + ("" if "no-output" in self.options else proc.stdout)
+            result.append(nodes.literal_block(shown, shown, language="text"))
+            for image in images:
+                made = Path(scratch) / image
+                if not made.is_file():
+                    logger.warning("%r wrote no %s", command, image, location=self.get_location())
+                    continue
+                name = f"{stem}-{made.name}"
+                shutil.copyfile(made, out_dir / name)
+                figure = nodes.figure()
+                figure += nodes.image(uri=f"/_generated/{name}", alt=f"{image}, made by {command}")
+                figure += nodes.caption(
+                    "",
+                    "",
+                    nodes.literal("", image),
+                    nodes.Text(", from "),
+                    nodes.literal("", command),
+                )
+                result.append(figure)
+        return result
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
     """Register the API page writer and the ``example`` directive."""
     app.connect("builder-inited", write_api_pages)
@@ -417,4 +517,5 @@ def setup(app: Sphinx) -> dict[str, Any]:
     app.connect("autodoc-process-docstring", clean_docstring, priority=400)
     app.connect("autodoc-process-signature", clean_signature)
     app.add_directive("example", ExampleDirective)
+    app.add_directive("command", CommandDirective)
     return {"parallel_read_safe": True, "parallel_write_safe": True, "version": "1"}

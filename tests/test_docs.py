@@ -12,6 +12,7 @@ from pathlib import Path
 from types import ModuleType
 
 import pytest
+
 from docpages import (
     GUIDE_ORDER,
     GUIDES,
@@ -120,8 +121,10 @@ def test_the_site_builds_without_a_warning(tmp_path: Path) -> None:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT / "src"), env.get("PYTHONPATH")]))
     proc = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-n", "-q", "-E"]
-        + ["-b", "html", "-d", str(tmp_path / "doctrees"), str(DOCS), str(tmp_path / "html")],
+        [
+            *(sys.executable, "-m", "sphinx", "-W", "--keep-going", "-n", "-q", "-E", "-b", "html"),
+            *("-d", str(tmp_path / "doctrees"), str(DOCS), str(tmp_path / "html")),
+        ],
         capture_output=True,
         text=True,
         timeout=900,

@@ -1,8 +1,9 @@
 """The quadrotor benchmark: waypoint tracking under gusts, over several seeds.
 
 Each episode flies the ``square`` scenario of
-:func:`robustpid.sim.vehicle_setups.quadrotor_scenario` (1 m sides at up to 0.5 m/s, 2 s at each
-corner, 21 s) under the full cascade, in a horizontal gust of the condition's strength (Gauss-Markov, 2 s correlation, in x
+:func:`robustpid.sim.vehicle_setups.quadrotor_scenario` (1 m sides at up to 0.5 m/s, 2 s at
+each corner, 21 s) under the full
+cascade, in a horizontal gust of the condition's strength (Gauss-Markov, 2 s correlation, in x
 and y); the seed draws the gust and the sensor noise. Per episode:
 
 - ``rms_position_error_m``, ``max_position_error_m``: the distance between position and

@@ -145,8 +145,19 @@ def _directive(module: ModuleType, attr: str) -> str:
         return f".. autoclass:: {target}\n"
     if inspect.isroutine(obj):
         return f".. autofunction:: {target}\n"
-    simple = isinstance(obj, (int, float, str, bool)) or obj is None
-    return f".. autodata:: {target}\n" + ("" if simple else "   :no-value:\n")
+    return f".. autodata:: {target}\n" + ("" if _short_value(obj) else "   :no-value:\n")
+
+
+def _short_value(obj: Any) -> bool:
+    """Whether a constant's value is worth showing: a number, a string, or a few of them."""
+    scalar = (int, float, str, bool, type(None))
+    if isinstance(obj, scalar):
+        return True
+    return (
+        isinstance(obj, (tuple, frozenset))
+        and len(obj) <= 12
+        and all(isinstance(x, scalar) for x in obj)
+    )
 
 
 def module_page(page: ModulePage) -> str:
@@ -426,14 +437,18 @@ def clean_signature(
     signature: str | None,
     return_annotation: str | None,
 ) -> tuple[str | None, str | None] | None:
-    """Show a dataclass field's ``default_factory`` as ``...`` (``autodoc-process-signature``).
+    """Make a default that ``inspect`` shows as ``<...>`` Python (``autodoc-process-signature``).
 
-    ``inspect`` renders it ``<factory>``, which is not Python: Sphinx would then fail to parse the
-    whole signature and show its types as broken references.
+    A function default is shown ``<built-in function monotonic>``, a dataclass field's
+    ``default_factory`` ``<factory>``: neither is Python, and Sphinx would then fail to parse the
+    whole signature and show it as raw text. A function becomes its name, anything else ``...``.
     """
-    if signature and "<factory>" in signature:
-        return signature.replace("<factory>", "..."), return_annotation
-    return None
+    if not signature or "<" not in signature:
+        return None
+    function = r"<(?:built-in )?function ([\w.<>]+?)(?: at 0x[0-9a-f]+)?>"
+    signature = re.sub(function, r"\1", signature)
+    signature = re.sub(r"<[^<>()]*>", "...", signature)
+    return signature, return_annotation
 
 
 def run_command(words: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:

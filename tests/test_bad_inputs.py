@@ -203,6 +203,7 @@ def _smoke_actuator(a: Any) -> list[float]:
 
 def _entries() -> list[Entry]:
     from robustpid import PID, Level, LowPass, Notch, SlewLimiter
+    from robustpid.controllers import AttitudeControl, Mixer, PositionControl, RateControl
     from robustpid.plants import (
         Altitude,
         AltitudeParams,
@@ -218,7 +219,6 @@ def _entries() -> list[Entry]:
         QuadrotorParams,
     )
     from robustpid.sim import Actuator, Gust, Hold, RandomKicks, Sensor, StepDisturbance
-    from robustpid.vehicles import AttitudeControl, Mixer, PositionControl, RateControl
 
     entries = [
         Entry("PID", PID, {"kp": 1.0}, _PID_PARAMS, _smoke_pid),
@@ -359,10 +359,10 @@ def _entries() -> list[Entry]:
 
 def _more_entries() -> list[Entry]:
     from robustpid import PID
+    from robustpid.controllers import QuadrotorCascade, rate_gains
     from robustpid.plants import Pendulum
     from robustpid.realtime import LoopRunner, NaiveLoop, RealtimeProfile, TickLog
     from robustpid.sim import PIDLoop, Simulator
-    from robustpid.vehicles import QuadrotorCascade, rate_gains
 
     def step(dt: float) -> None:
         pass

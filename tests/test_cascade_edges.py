@@ -204,8 +204,7 @@ def test_set_saturation_takes_minus_one_zero_or_one_only(
 # =========================================================================== the quadrotor
 
 # imported here, below the generic cascade's tests, to keep the two parts apart
-from robustpid.plants.quadrotor import Quadrotor, QuadrotorParams  # noqa: E402
-from robustpid.vehicles import (  # noqa: E402
+from robustpid.controllers import (  # noqa: E402
     AttitudeControl,
     Mixer,
     PositionControl,
@@ -213,6 +212,7 @@ from robustpid.vehicles import (  # noqa: E402
     RateControl,
     rate_gains,
 )
+from robustpid.plants.quadrotor import Quadrotor, QuadrotorParams  # noqa: E402
 
 P = QuadrotorParams()
 TILTED = (0.999, 0.03, -0.02, 0.01)  # a slightly tilted attitude (normalised by the laws)
@@ -577,7 +577,7 @@ def test_a_cascade_for_a_lag_free_vehicle_is_built_and_flies() -> None:
 def test_plot_quadrotor_checks_its_options_before_drawing(
     kwargs: dict, error: type[Exception], match: str, tmp_path: object
 ) -> None:
-    from robustpid.vehicles.plots import plot_quadrotor
+    from robustpid.plotting import plot_quadrotor
 
     with pytest.raises(error, match=match):
         plot_quadrotor(object(), tmp_path / "q.png", **kwargs)  # type: ignore[arg-type, operator]
@@ -587,7 +587,7 @@ def test_plot_quadrotor_checks_its_options_before_drawing(
 def test_the_quaternion_helpers_give_nan_for_a_non_finite_yaw_instead_of_raising(
     yaw: float,
 ) -> None:
-    from robustpid.vehicles import attitude_from_thrust, yaw_quaternion
+    from robustpid.controllers import attitude_from_thrust, yaw_quaternion
 
     assert all(math.isnan(v) for v in attitude_from_thrust((0.0, 0.0, 1.0), yaw))
     q = yaw_quaternion(yaw)
@@ -598,7 +598,7 @@ def test_the_quaternion_helpers_give_nan_for_a_non_finite_yaw_instead_of_raising
 def test_a_measured_attitude_that_is_not_a_unit_quaternion_is_a_fault(
     q: tuple[float, float, float, float],
 ) -> None:
-    from robustpid.vehicles.quadrotor import FAULT_ATTITUDE
+    from robustpid.controllers import FAULT_ATTITUDE
 
     cascade = QuadrotorCascade()
     hover = [0.0, 0.0, 1.0]

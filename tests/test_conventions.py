@@ -10,11 +10,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import robustpid.controllers.quadrotor.conventions as conventions
 import robustpid.vehicles as vehicles
-import robustpid.vehicles.conventions as conventions
 from helpers import unit_quaternions
-from robustpid.plants.quadrotor import Quadrotor, QuadrotorParams
-from robustpid.vehicles import (
+from robustpid.controllers import (
     RAD_S_PER_RPM,
     RPM_PER_RAD_S,
     QuadrotorCascade,
@@ -30,6 +29,7 @@ from robustpid.vehicles import (
     thrust_from_rpm,
     world_rates_from_body,
 )
+from robustpid.plants.quadrotor import Quadrotor, QuadrotorParams
 
 NAN, INF = math.nan, math.inf
 S = math.sqrt(0.5)  # cos 45 deg = sin 45 deg = 0.70710678...

@@ -26,6 +26,7 @@ MODULES = [
     "robustpid",
     "robustpid.plants",
     "robustpid.sim",
+    "robustpid.controllers",
     "robustpid.vehicles",
     "robustpid.realtime",
     "robustpid.tuning",

@@ -31,7 +31,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
         ),
     ),
     ("plants", ("robustpid.plants",)),
-    ("plots", ("robustpid.plotting", "robustpid.vehicles.plots")),
+    ("plots", ("robustpid.plotting",)),
     ("controllers", ("robustpid.controllers", "robustpid.vehicles")),
     ("sim", ("robustpid.sim",)),
     ("tuning", ("robustpid.tuning",)),

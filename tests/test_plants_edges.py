@@ -23,6 +23,7 @@ import pytest
 
 import robustpid.sim as rsim
 from robustpid import PID, Cascade, Level
+from robustpid.controllers import WaypointPath
 from robustpid.plants import (
     Altitude,
     AltitudeParams,
@@ -55,7 +56,7 @@ from robustpid.sim import (
     simulate,
 )
 from robustpid.sim.parts import steps
-from robustpid.sim.vehicle_setups import QuadrotorCascadeLoop, WaypointPath, quadrotor_scenario
+from robustpid.sim.vehicle_setups import QuadrotorCascadeLoop, quadrotor_scenario
 
 NAN, INF = math.nan, math.inf
 
@@ -737,7 +738,7 @@ def test_a_rotor_lag_too_short_for_the_physics_step_is_named() -> None:
 
 
 def test_the_cascade_flies_a_quadrotor_without_rotor_lag() -> None:
-    from robustpid.vehicles.quadrotor import QuadrotorCascade
+    from robustpid.controllers import QuadrotorCascade
 
     plant = Quadrotor(QuadrotorParams(motor_tau=0.0))
     # the default cascade (tuned for a 30 ms lag) has only more phase margin without it

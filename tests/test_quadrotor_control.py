@@ -9,8 +9,7 @@ import pytest
 
 from helpers import unit_quaternion
 from robustpid import PID
-from robustpid.plants.quadrotor import Quadrotor, QuadrotorParams
-from robustpid.vehicles.quadrotor import (
+from robustpid.controllers import (
     AttitudeControl,
     Mixer,
     PositionControl,
@@ -22,6 +21,7 @@ from robustpid.vehicles.quadrotor import (
     tilt_of,
     yaw_quaternion,
 )
+from robustpid.plants.quadrotor import Quadrotor, QuadrotorParams
 
 np = pytest.importorskip("numpy")
 
@@ -481,8 +481,8 @@ def test_crash_is_detected():
 
 def test_plot_quadrotor_writes_a_png(tmp_path):
     pytest.importorskip("matplotlib")
+    from robustpid.plotting import plot_quadrotor
     from robustpid.sim.vehicle_setups import quadrotor_scenario
-    from robustpid.vehicles.plots import plot_quadrotor
 
     sim, x0, _ = quadrotor_scenario("tilt-recovery")
     out = plot_quadrotor(sim.run(1.0, x0), tmp_path / "q.png")
@@ -503,7 +503,7 @@ def test_bench_reports_every_condition():
 
 
 def test_mixer_gives_up_yaw_not_roll_or_pitch_when_they_fit() -> None:
-    from robustpid.vehicles.quadrotor import Mixer
+    from robustpid.controllers import Mixer
 
     m = Mixer()
     m.update(0.18, 0.006, 0.003, -0.0015)  # roll and pitch fit on their own; yaw cannot
@@ -515,7 +515,7 @@ def test_mixer_gives_up_yaw_not_roll_or_pitch_when_they_fit() -> None:
 
 
 def test_one_non_finite_sample_keeps_the_last_rotor_commands() -> None:
-    from robustpid.vehicles.quadrotor import QuadrotorCascade
+    from robustpid.controllers import QuadrotorCascade
 
     c = QuadrotorCascade()
     hover = ((0.0, 0.0, 1.0), 0.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))
@@ -546,7 +546,7 @@ def test_a_ground_strike_between_recorded_samples_is_a_crash() -> None:
 
 
 def test_the_position_rate_must_divide_the_attitude_rate() -> None:
-    from robustpid.vehicles.quadrotor import QuadrotorCascade
+    from robustpid.controllers import QuadrotorCascade
 
     with pytest.raises(ValueError, match="attitude rate"):
         QuadrotorCascade(attitude_hz=250.0, position_hz=200.0)
@@ -567,7 +567,7 @@ def test_acceleration_feedforward_keeps_the_square_corners_tight() -> None:
 
 
 def test_the_attitude_rate_limit_stops_the_horizontal_integrators_winding() -> None:
-    from robustpid.vehicles.quadrotor import QuadrotorCascade
+    from robustpid.controllers import QuadrotorCascade
 
     c = QuadrotorCascade()
     tilted = (math.cos(0.5), math.sin(0.5), 0.0, 0.0)  # rolled by 1 rad: far from level

@@ -267,10 +267,10 @@ def test_quadrotor_benchmark_table() -> None:
 
 def test_quadrotor_cascade_bandwidths() -> None:
     control = pytest.importorskip("control")
+    from robustpid.controllers import QuadrotorCascade
     from robustpid.plants.quadrotor import QuadrotorParams
-    from robustpid.vehicles.quadrotor import QuadrotorCascade
 
-    # the linearised Crazyflie, as derived in robustpid/vehicles/quadrotor.py: the roll rate
+    # the linearised Crazyflie, as derived in robustpid.controllers.quadrotor: the roll rate
     # loop (1 ms of delay), the tilt loop around it, the position loop around that (50 Hz)
     p = QuadrotorParams()
     s = control.tf("s")

@@ -110,7 +110,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         _cliargs.write_json(args.json, report)
     if args.plot:
         if args.plant == "quadrotor":
-            from robustpid.vehicles.plots import plot_quadrotor
+            from robustpid.plotting import plot_quadrotor
 
             plot_quadrotor(result, args.plot, title=f"quadrotor: {args.scenario or 'take-off'}")
         else:

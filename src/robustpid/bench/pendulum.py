@@ -64,10 +64,9 @@ from robustpid.bench.metrics import (
     oscillation_incidents,
     stabilization_times,
 )
-from robustpid.controllers import pendulum_cascade
+from robustpid.controllers import LQRController, pendulum_cascade
 from robustpid.pid import PID
 from robustpid.plants import Pendulum
-from robustpid.plants.base import Plant
 from robustpid.sim import (
     Actuator,
     CascadeLoop,
@@ -131,52 +130,6 @@ def episode_schedule(index: int, rig: Rig = RIG) -> Schedule:
             pushes.append((t, sign * float(rng.uniform(*rig.push_rad_s))))
         t += float(rng.uniform(*rig.push_interval_s))
     return Schedule(start, steps, pushes, hold)
-
-
-class LQRController:
-    """State feedback with integral action on the pendulum: ``tau = -K [e, omega, int e]``.
-
-    ``e = theta - theta_sp`` from the encoder, ``omega`` from the gyro. The integrator is frozen
-    while the torque is saturated in the direction it would push (conditional integration).
-    """
-
-    record_names = ("setpoint", "measurement", "command", "p", "i", "d", "ff", "saturated")
-
-    def __init__(self, gains: Sequence[float], limit: float, setpoint: Callable[[float], float]):
-        self.k = [float(g) for g in gains]
-        self.limit = limit
-        self.setpoint = setpoint
-        self.rate_hz = RIG.control_hz
-        self.name = "lqr"
-        self._z = 0.0
-        self._last = (0.0,) * 8
-
-    def bind(self, plant: Plant) -> None:
-        """Check the names."""
-        plant.index("output", "theta")
-        plant.index("output", "omega")
-
-    def reset(self) -> None:
-        """Clear the integrator."""
-        self._z = 0.0
-
-    def step(self, t: float, dt: float, y: Sequence[float], u: list[float]) -> None:
-        """One tick."""
-        sp = self.setpoint(t)
-        e = y[0] - sp
-        k1, k2, k3 = self.k
-        z = self._z + e * dt
-        v = -(k1 * e + k2 * y[1] + k3 * z)
-        out = min(max(v, -self.limit), self.limit)
-        if out == v or (v > out) == (k3 * e > 0):  # not saturated, or integrating unwinds
-            self._z = z
-        u[0] = out
-        sat = 0 if out == v else (1 if v > out else -1)
-        self._last = (sp, y[0], out, -k1 * e, -k3 * self._z, -k2 * y[1], 0.0, float(sat))
-
-    def record(self) -> Sequence[float]:
-        """As a PID loop's record."""
-        return self._last
 
 
 def lqr_gains(rig: Rig = RIG) -> list[float]:

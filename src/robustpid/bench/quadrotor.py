@@ -132,8 +132,7 @@ def run_quadrotor_bench(seeds: int = 10, plots: str | Path | None = None) -> dic
 
 
 def _plot(out: Path, runs: dict[float, SimResult]) -> list[Path]:
-    from robustpid.plotting import pyplot
-    from robustpid.vehicles.plots import plot_quadrotor
+    from robustpid.plotting import plot_quadrotor, pyplot
 
     plt = pyplot()
     out.mkdir(parents=True, exist_ok=True)

@@ -9,6 +9,7 @@ from robustpid.plants.base import Plant, linearize, rk4_step
 from robustpid.plants.cartpole import CartPole, CartPoleParams
 from robustpid.plants.check import check_plant
 from robustpid.plants.dc_motor import DCMotor, DCMotorParams
+from robustpid.plants.linear import LinearPlant
 from robustpid.plants.pendulum import Pendulum, PendulumParams
 from robustpid.plants.planar_quadrotor import PlanarQuadrotor, PlanarQuadrotorParams
 from robustpid.plants.quadrotor import Quadrotor, QuadrotorParams
@@ -20,6 +21,7 @@ __all__ = [
     "CartPoleParams",
     "DCMotor",
     "DCMotorParams",
+    "LinearPlant",
     "Pendulum",
     "PendulumParams",
     "PlanarQuadrotor",

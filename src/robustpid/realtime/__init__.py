@@ -19,6 +19,7 @@ from robustpid.realtime.check import (
     FLOOR_SPIN_FRACTION,
     MIN_BLOCK_PERIODS,
     LoopCheckResult,
+    NaiveLoop,
     format_loop_check,
     loop_check,
     pid_plant_step,
@@ -42,7 +43,6 @@ from robustpid.realtime.runner import (
     SIGNAL_EXIT_S,
     SIGNAL_GRACE_S,
     LoopRunner,
-    NaiveLoop,
     Step,
 )
 from robustpid.realtime.stats import (

@@ -1,4 +1,4 @@
-"""The fixed-rate loop runner, and the naive ``time.sleep`` loop it is measured against.
+"""The fixed-rate loop runner.
 
 :class:`LoopRunner` calls a step function at a fixed rate on absolute deadlines
 ``t0 + k * period`` (no drift: a deadline never depends on when the previous tick ran), sleeps
@@ -45,7 +45,6 @@ __all__ = [
     "SIGNAL_EXIT_S",
     "SIGNAL_GRACE_S",
     "LoopRunner",
-    "NaiveLoop",
     "Step",
 ]
 
@@ -879,132 +878,3 @@ class LoopRunner(_TimedLoop):
             log.count = ticks
             log.next_index = i
             self._counters = (ticks, skipped, stalls, overruns, step_overruns, rephases)
-
-
-class NaiveLoop(_TimedLoop):
-    """The textbook loop, as a baseline: ``while True: step(dt); time.sleep(period)``.
-
-    It measures dt with the same clock and passes it to the step, but sleeps a fixed period
-    after the work, so every tick is late by the work, the sleep's wake-up latency and the timer
-    slack, and the lateness accumulates: the loop drifts. No profile is applied.
-
-    Parameters
-    ----------
-    rate_hz : float
-        The rate the loop means to run at [Hz].
-    step : callable
-        ``step(dt)`` with the measured dt [s] (the nominal period on the first tick).
-    record_ticks : int
-        Ticks kept for the statistics.
-    stall_s : float
-        A dt longer than the period by more than this is a stall [s].
-    clock, sleep, cpu_clock : callable
-        As for :class:`LoopRunner`.
-    """
-
-    def __init__(
-        self,
-        rate_hz: float,
-        step: Step,
-        *,
-        record_ticks: int = 100_000,
-        stall_s: float = DEFAULT_STALL_S,
-        clock: Callable[[], float] = time.perf_counter,
-        sleep: Callable[[float], object] = time.sleep,
-        cpu_clock: Callable[[], float] = time.process_time,
-    ) -> None:
-        super().__init__(rate_hz, step, record_ticks, stall_s, clock, sleep, cpu_clock)
-        self._stats: LoopStats | None = None
-        self._running = False
-
-    def stop(self) -> None:
-        """End the run after the current tick (safe from a signal handler or another thread)."""
-        self._running = False
-
-    @property
-    def log(self) -> TickLog:
-        """The ticks of the last run (lateness is ``dt - period``)."""
-        return self._log
-
-    @property
-    def stats(self) -> LoopStats | None:
-        """The statistics of the last run, or ``None``."""
-        return self._stats
-
-    def run(self, seconds: float) -> LoopStats:
-        """Run the loop for ``seconds`` of wall time [s] (finite and > 0); return its statistics.
-
-        Parameters
-        ----------
-        seconds : float
-            How long to run [s].
-        """
-        duration = _validate.positive("seconds [s]", seconds)
-        clock, sleep, step, period = self._clock, self._sleep, self._step, self._period
-        log = self._log
-        log.clear()
-        wake_buf, late_buf, work_buf = log._wake, log._lateness, log._work
-        cap = log.capacity
-        i = 0
-        stall_dt = period + self._stall_s
-        two_periods = 2.0 * period
-        ticks = stalls = overruns = step_overruns = 0
-        first = prev = 0.0
-        nan = math.nan
-        wall0 = clock()
-        cpu0 = self._cpu_clock()
-        end_time = wall0 + duration
-        self._running = True
-        try:
-            while self._running:
-                now = clock()
-                if now >= end_time:
-                    break
-                if ticks:
-                    dt = now - prev
-                    late = dt - period
-                    if dt >= two_periods:
-                        overruns += 1
-                    if dt > stall_dt:
-                        stalls += 1
-                else:
-                    dt = period
-                    late = nan
-                    first = now
-                prev = now
-                step(dt)
-                done = clock()
-                ticks += 1
-                work = done - now
-                if work > period:
-                    step_overruns += 1
-                wake_buf[i] = now
-                late_buf[i] = late
-                work_buf[i] = work
-                i += 1
-                if i == cap:
-                    i = 0
-                sleep(period)
-        finally:
-            log.count = ticks
-            log.next_index = i
-            wall1 = clock()
-            cpu1 = self._cpu_clock()
-        span = prev - first
-        scheduled = round(span * self._rate_hz) + 1 if ticks else 0
-        self._stats = loop_stats(
-            self._rate_hz,
-            log.wake_s(),
-            log.lateness_s(),
-            log.work_s(),
-            ticks=ticks,
-            skipped=max(0, scheduled - ticks),
-            stalls=stalls,
-            overruns=overruns,
-            step_overruns=step_overruns,
-            duration_s=wall1 - wall0,
-            cpu_s=cpu1 - cpu0,
-            first_wake_s=first if ticks else None,
-            stall_s=self._stall_s,
-        )
-        return self._stats

@@ -1,25 +1,21 @@
-"""Quadrotor controllers, their default closed loops and the 6-DOF scenarios.
+"""The quadrotors' closed loops in the simulator and the 6-DOF scenarios.
 
-The 6-DOF quadrotor flies the full cascade of :mod:`robustpid.vehicles.quadrotor` (position
+The 6-DOF quadrotor flies the full cascade of :mod:`robustpid.controllers.quadrotor` (position
 50 Hz -> attitude 250 Hz -> body rate 1 kHz -> mixer) through :class:`QuadrotorCascadeLoop`;
 :func:`quadrotor_scenario` builds the demonstrations (``steps``, ``square``,
-``tilt-recovery``). The planar quadrotor keeps its small hand-written stack of
-:class:`~robustpid.PID` loops (:class:`PlanarQuadrotorHover`). Its setups are
-``"planar_quadrotor"`` and ``"quadrotor"`` of :mod:`robustpid.sim.setups`:
-``simulate("quadrotor", 10)`` takes off from the ground and hovers at 1 m in a gust.
+``tilt-recovery``). The planar quadrotor flies the small hand-written stack of
+:class:`~robustpid.PID` loops of :class:`~robustpid.controllers.PlanarQuadrotorHover` through
+:class:`PlanarQuadrotorHoverLoop`. Its setups are ``"planar_quadrotor"`` and ``"quadrotor"`` of
+:mod:`robustpid.sim.setups`: ``simulate("quadrotor", 10)`` takes off from the ground and hovers
+at 1 m in a gust.
 
-Gains of the hand-written stacks are placed on each vehicle's linearisation at hover (stated
-per controller): altitude ``w_n = 3-4 rad/s``, horizontal position ``w_n = 1.5 rad/s``,
-attitude ``w_n = 12-15 rad/s``, all with ``zeta = 0.8``, well below the rotors' lag pole
-(1 / motor_tau). The altitude integral (``ki = 0.3 m w_n^2``) only trims within 0.1 m of the
-setpoint (held beyond, so a take-off does not wind it up: 1.6 % overshoot instead of 15 %,
-measured on the planar vehicle). The cascade's gains are documented in
-:mod:`robustpid.vehicles.quadrotor`.
+The loops here are the simulator's side of the controllers: they read the plant's outputs by
+name, evaluate the setpoints as functions of time, write the commands and compute each run's
+figures. The laws and their gains are in :mod:`robustpid.controllers`.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -27,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from robustpid import _validate
-from robustpid.pid import PID
+from robustpid.controllers import PlanarQuadrotorHover, QuadrotorCascade, WaypointPath
 from robustpid.plants.base import Plant
 from robustpid.plants.planar_quadrotor import PlanarQuadrotor
 from robustpid.plants.quadrotor import Quadrotor
@@ -41,25 +37,16 @@ from robustpid.sim.parts import (
     _signal,
     steps,
 )
-from robustpid.vehicles.quadrotor import QuadrotorCascade
 
 __all__ = [
     "SCENARIOS",
-    "PlanarQuadrotorHover",
+    "PlanarQuadrotorHoverLoop",
     "QuadrotorCascadeLoop",
-    "WaypointPath",
     "quadrotor_scenario",
     "square_path",
 ]
 
-_OUTER_HZ = 100.0
 _INNER_HZ = 500.0
-_ALTITUDE_ZONE = 0.1  # [m] the altitude integral only trims within this band
-
-
-def _integral_zone(pid: PID, error: float, zone: float) -> None:
-    """Hold ``pid``'s integral while ``|error| > zone``: a climb does not wind it up."""
-    pid.integrator_hold = abs(error) > zone
 
 
 def _as_function(
@@ -69,7 +56,7 @@ def _as_function(
 
 
 def tilt_angles(qx: np.ndarray, qy: np.ndarray) -> np.ndarray:
-    """:func:`robustpid.vehicles.tilt_of` over arrays: the body z axis from the vertical [rad].
+    """:func:`robustpid.controllers.tilt_of` over arrays: the body z axis from the vertical [rad].
 
     Parameters
     ----------
@@ -100,17 +87,12 @@ def _position_metrics(
     }
 
 
-class PlanarQuadrotorHover:
-    """Hover controller of the planar quadrotor: x and z PIDs -> pitch PID -> two rotors.
+class PlanarQuadrotorHoverLoop:
+    """The :class:`~robustpid.controllers.PlanarQuadrotorHover` law as a simulator controller.
 
-    Altitude: ``z`` PID with the vertical speed as its derivative, hover thrust ``m g`` as
-    feed-forward, divided by ``cos(theta)`` (tilt compensation); on ``m s^2`` the gains give
-    ``w_n = 3 rad/s, zeta = 0.8``, its integral held beyond 0.1 m of error. Position: ``x`` PID
-    (``w_n = 1.5 rad/s``) gives a horizontal acceleration, limited to ``g tan(20 deg)``, flown as
-    the pitch ``-atan(a / g)`` (positive pitch accelerates towards ``-x``). Pitch: PID with the
-    gyro as derivative on ``I s^2``, ``w_n = 15 rad/s``. Mixer ``u1,2 = T / 2 +- tau / (2 r)``;
-    when a rotor would leave ``[0, thrust_max]`` the collective gives way first, so the torque is
-    kept, and the altitude integral is told (``set_saturation``).
+    Ticks at ``rate_hz`` (the pitch loop's rate; the law runs its position loops at 100 Hz);
+    reads ``x``, ``z``, ``theta``, ``vx``, ``vz`` and ``omega`` from the plant's outputs (as the
+    sensors give them) and writes the two rotor thrusts.
 
     Parameters
     ----------
@@ -121,14 +103,12 @@ class PlanarQuadrotorHover:
     x_setpoint : float or callable
         Horizontal setpoint [m].
     rate_hz : float
-        Attitude-loop rate [Hz]; the position loops run at 100 Hz (every ``rate_hz / 100`` ticks).
+        Pitch-loop rate [Hz]; the position loops run at 100 Hz (every ``rate_hz / 100`` ticks).
     name : str
         Prefix of the recorded signals.
 
     Setpoints are finite numbers or callables of one argument, ``rate_hz`` finite and > 0.
     """
-
-    record_names: tuple[str, ...] = ("x_sp", "z_sp", "theta_sp", "thrust", "torque", "saturated")
 
     def __init__(
         self,
@@ -140,33 +120,13 @@ class PlanarQuadrotorHover:
     ) -> None:
         if not isinstance(plant, PlanarQuadrotor):
             raise TypeError(f"plant must be a PlanarQuadrotor, got {plant!r}")
-        p = plant.params
-        self.params = p
+        self.params = plant.params
         self.rate_hz = _validate.positive("rate_hz", rate_hz)
         self.name = _signal("name", name)
         self.z_setpoint = _as_function(altitude, 1.0, "altitude")
         self.x_setpoint = _as_function(x_setpoint, 0.0, "x_setpoint")
-        m, g = p.mass, p.gravity
-        self._t_max = p.thrust_max
-        self._tilt_max = math.radians(20.0)
-        wz, wx, wth, zeta = 3.0, 1.5, 15.0, 0.8
-        self.z_pid = PID(
-            m * wz * wz,
-            0.3 * m * wz * wz,
-            2 * zeta * wz * m,
-            output_limits=(0.0, 2 * p.thrust_max),
-            feedforward=m * g,
-        )
-        a_max = g * math.tan(self._tilt_max)
-        self.x_pid = PID(wx * wx, 0.05, 2 * zeta * wx, output_limits=(-a_max, a_max))
-        tau_max = p.arm * p.thrust_max
-        self.theta_pid = PID(
-            p.inertia * wth * wth,
-            0.0,
-            2 * zeta * wth * p.inertia,
-            output_limits=(-tau_max, tau_max),
-            derivative_cutoff_hz=50.0,
-        )
+        self.hover = PlanarQuadrotorHover(plant.params)
+        self.record_names = self.hover.record_names
         self._ix = self._iz = self._ith = self._ivx = self._ivz = self._iom = 0
         self._iu1 = 0
         self._iu2 = 1
@@ -182,54 +142,26 @@ class PlanarQuadrotorHover:
 
     def reset(self) -> None:
         """Reset every loop."""
-        for pid in (self.z_pid, self.x_pid, self.theta_pid):
-            pid.reset()
-        self._next_outer = 0.0
-        self._outer_dt = 0.0
-        self._thrust = 0.0
-        self._theta_sp = 0.0
-        self._sp = (0.0, 0.0)
-        self._last: tuple[float, ...] = (0.0,) * len(self.record_names)
+        self.hover.reset()
 
     def step(self, t: float, dt: float, y: Sequence[float], u: list[float]) -> None:
-        """One attitude tick; the position loops when due."""
-        theta = y[self._ith]
-        self._outer_dt += dt
-        if t >= self._next_outer - 1e-9:
-            odt = self._outer_dt
-            self._outer_dt = 0.0
-            self._next_outer += 1.0 / _OUTER_HZ
-            xs, zs = self.x_setpoint(t), self.z_setpoint(t)
-            acc = self.x_pid.update(xs, y[self._ix], odt, y[self._ivx])
-            self._theta_sp = -math.atan(acc / self.params.gravity)
-            z = y[self._iz]
-            _integral_zone(self.z_pid, zs - z, _ALTITUDE_ZONE)
-            c = math.cos(theta)
-            self._thrust = self.z_pid.update(zs, z, odt, y[self._ivz]) / max(c, 0.5)
-            self._sp = (xs, zs)
-        torque = self.theta_pid.update(self._theta_sp, theta, dt, y[self._iom])
-        # attitude first: the collective gives way to keep the differential
-        half_diff = torque / (2.0 * self.params.arm)
-        top = self._t_max
-        spread = abs(half_diff)
-        if spread > 0.5 * top:
-            half_diff = math.copysign(0.5 * top, half_diff)
-            spread = 0.5 * top
-        half = 0.5 * self._thrust
-        sat = 0
-        if half + spread > top:
-            half, sat = top - spread, 1
-        elif half - spread < 0.0:
-            half, sat = spread, -1
-        self.z_pid.set_saturation(sat)
-        u[self._iu1] = half + half_diff
-        u[self._iu2] = half - half_diff
-        xs, zs = self._sp
-        self._last = (xs, zs, self._theta_sp, 2.0 * half, 2.0 * half_diff * self.params.arm, sat)
+        """One pitch-loop tick; the position loops when due."""
+        u[self._iu1], u[self._iu2] = self.hover.update(
+            t,
+            dt,
+            self.x_setpoint(t),
+            self.z_setpoint(t),
+            y[self._ix],
+            y[self._iz],
+            y[self._ith],
+            y[self._ivx],
+            y[self._ivz],
+            y[self._iom],
+        )
 
     def record(self) -> Sequence[float]:
         """Setpoints, the collective [N], the torque [N m], the mixer's saturation flag."""
-        return self._last
+        return self.hover.record()
 
     def metrics(self, result: SimResult) -> dict[str, Any]:
         """Position errors [m], the largest pitch [deg], the mixer's saturation share, a crash."""
@@ -248,7 +180,7 @@ def _planar_quadrotor(seed: int, setpoint: SetpointLike | None) -> tuple[Simulat
     # lag; motion capture with 2 mm noise, a gyro with 0.01 rad/s noise.
     plant = PlanarQuadrotor()
     p = plant.params
-    ctrl = PlanarQuadrotorHover(plant, altitude=1.0 if setpoint is None else setpoint)
+    ctrl = PlanarQuadrotorHoverLoop(plant, altitude=1.0 if setpoint is None else setpoint)
     rotor = (0.0, p.thrust_max)
     sim = Simulator(
         plant,
@@ -269,120 +201,12 @@ def _planar_quadrotor(seed: int, setpoint: SetpointLike | None) -> tuple[Simulat
     return sim, plant.initial_state()
 
 
-class WaypointPath:
-    """A position setpoint that flies straight between waypoints with a trapezoidal speed.
-
-    From ``start`` [s] the setpoint leaves each waypoint for the next, accelerating at
-    ``acceleration`` [m/s^2] up to ``speed`` [m/s] and braking to stop on the waypoint (a short
-    leg never reaches the cruise speed); its velocity is offered to the position loop as
-    feed-forward. It dwells at each reached waypoint for ``dwell`` [s]; before ``start`` and
-    after the last waypoint it holds.
-
-    Parameters
-    ----------
-    waypoints : sequence of (float, float, float)
-        Positions [m], world ENU; the first is where the path starts.
-    speed : float
-        Cruise speed along each leg [m/s].
-    acceleration : float
-        Acceleration and braking [m/s^2].
-    dwell : float
-        Hold at each reached waypoint [s].
-    start : float
-        Departure from the first waypoint [s].
-
-    Attributes
-    ----------
-    arrivals : list of float
-        When the setpoint stops on each waypoint after the first [s].
-    end : float
-        The end of the last dwell [s].
-
-    Raises
-    ------
-    TypeError, ValueError
-        Unless there is at least one waypoint, each of three finite coordinates, ``speed`` and
-        ``acceleration`` are finite and > 0, ``dwell`` finite and >= 0, ``start`` finite.
-    """
-
-    def __init__(
-        self,
-        waypoints: Sequence[Sequence[float]],
-        speed: float = 0.5,
-        acceleration: float = 1.0,
-        dwell: float = 2.0,
-        start: float = 1.0,
-    ) -> None:
-        if not _is_sequence(waypoints):
-            raise TypeError(f"waypoints must be a sequence of (x, y, z), got {waypoints!r}")
-        if not waypoints:
-            raise ValueError("waypoints: need at least one")
-        pts = []
-        for i, p in enumerate(waypoints):
-            if not _is_sequence(p) or len(p) != 3:
-                raise TypeError(f"waypoints[{i}] must be (x, y, z), got {p!r}")
-            x, y, z = (_validate.finite(f"waypoints[{i}][{j}]", p[j]) for j in range(3))
-            pts.append((x, y, z))
-        speed = _validate.positive("speed", speed)
-        acceleration = _validate.positive("acceleration", acceleration)
-        dwell = _validate.nonnegative("dwell", dwell)
-        start = _validate.finite("start", start)
-        self.waypoints = pts
-        self.speed, self.acceleration = speed, acceleration
-        # legs: (t0, duration, cruise speed, from, unit direction, length)
-        self._legs: list[tuple[float, float, float, tuple[float, ...], tuple[float, ...], float]]
-        self._legs = []
-        self.arrivals: list[float] = []
-        t = float(start)
-        acc = self.acceleration
-        for a, b in itertools.pairwise(pts):
-            length = math.dist(a, b)
-            if length == 0.0:
-                continue
-            v = min(self.speed, math.sqrt(acc * length))  # triangular if too short to cruise
-            duration = length / v + v / acc
-            unit = tuple((bi - ai) / length for ai, bi in zip(a, b, strict=True))
-            self._legs.append((t, duration, v, a, unit, length))
-            t += duration
-            self.arrivals.append(t)
-            t += dwell
-        self.end = t
-
-    def _along(self, tau: float, duration: float, v: float) -> tuple[float, float, float]:
-        # distance [m], speed [m/s] and acceleration [m/s^2] at tau [s] into a leg
-        acc = self.acceleration
-        ta = v / acc
-        if tau < ta:
-            return 0.5 * acc * tau * tau, acc * tau, acc
-        if tau < duration - ta:
-            return 0.5 * v * ta + v * (tau - ta), v, 0.0
-        rest = duration - tau
-        return v * (duration - ta) - 0.5 * acc * rest * rest, acc * rest, -acc
-
-    def __call__(
-        self, t: float
-    ) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
-        """Setpoint ``(position [m], velocity [m/s], acceleration [m/s^2])`` at ``t`` [s]."""
-        zero = (0.0, 0.0, 0.0)
-        for t0, duration, v, a, u, length in self._legs:
-            if t < t0:
-                return a, zero, zero  # type: ignore[return-value]
-            if t < t0 + duration:
-                d, speed, accel = self._along(t - t0, duration, v)
-                d = min(d, length)
-                pos = (a[0] + u[0] * d, a[1] + u[1] * d, a[2] + u[2] * d)
-                vel = (u[0] * speed, u[1] * speed, u[2] * speed)
-                return pos, vel, (u[0] * accel, u[1] * accel, u[2] * accel)
-        last = self.waypoints[-1]
-        return last, zero, zero
-
-
 # a position setpoint: t -> (position, velocity feed-forward or None[, acceleration feed-forward])
 PositionSetpoint = Callable[[float], tuple[Any, ...]]
 
 
 class QuadrotorCascadeLoop:
-    """The full :class:`~robustpid.vehicles.QuadrotorCascade` as a simulator controller.
+    """The full :class:`~robustpid.controllers.QuadrotorCascade` as a simulator controller.
 
     Ticks at the rate loop's 1 kHz; reads position, velocity, quaternion and gyro from the
     plant's outputs (as the sensors give them) and writes the four rotor-speed commands.

@@ -18,6 +18,7 @@ import numpy as np
 
 from robustpid.pid import PID
 from robustpid.plants.base import Plant, linearize
+from robustpid.plants.linear import LinearPlant
 from robustpid.sim.core import Controller, PIDLoop, SimResult, Simulator
 from robustpid.sim.parts import Actuator, Disturbance, Sensor, StepDisturbance
 from robustpid.tuning.models import Model, PIDGains
@@ -34,56 +35,6 @@ __all__ = [
     "run_pid",
     "step_test",
 ]
-
-
-class LinearPlant(Plant):
-    """The rational part of a :class:`Model` as a plant (controllable canonical form).
-
-    Input ``u``, disturbance ``load`` (added to the input), output ``y``. The dead time is not
-    in the plant: :func:`model_loop` puts it in the sensor's latency.
-
-    Parameters
-    ----------
-    model : Model
-        The transfer function; its numerator's degree at most its denominator's, which is > 0.
-    """
-
-    name = "linear"
-    input_names = ("u",)
-    disturbance_names = ("load",)
-    output_names = ("y",)
-
-    def __init__(self, model: Model) -> None:
-        den = np.asarray(model.den, float)
-        num = np.asarray(model.num, float)
-        a0 = den[0]
-        den, num = den / a0, num / a0
-        n = len(den) - 1
-        if n == 0:
-            raise ValueError("a static model has no state")
-        num = np.concatenate([np.zeros(n + 1 - len(num)), num])
-        self._d = float(num[0])
-        # y = sum c_i x_i + d u with x1' = -a1 x1 - ... - an xn + u, x_{i+1}' = x_i
-        self._a = [-float(c) for c in den[1:]]
-        self._c = [float(num[i + 1] - num[0] * den[i + 1]) for i in range(n)]
-        self._n = n
-        self.state_names = tuple(f"x{i + 1}" for i in range(n))
-
-    def derivatives(
-        self, t: float, x: Sequence[float], u: Sequence[float], w: Sequence[float]
-    ) -> list[float]:
-        """The canonical form's derivatives."""
-        first = u[0] + w[0]
-        for ai, xi in zip(self._a, x, strict=True):
-            first += ai * xi
-        return [first, *x[:-1]]
-
-    def outputs(self, t: float, x: Sequence[float], u: Sequence[float]) -> list[float]:
-        """``[y]``."""
-        y = self._d * u[0]
-        for ci, xi in zip(self._c, x, strict=True):
-            y += ci * xi
-        return [y]
 
 
 @dataclass

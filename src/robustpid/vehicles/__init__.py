@@ -1,31 +1,16 @@
-"""Vehicle controllers built from :class:`~robustpid.PID` laws (standard library only).
+"""The quadrotor controllers under their earlier name: a re-export of robustpid.controllers.
 
-:mod:`robustpid.vehicles.quadrotor` holds the multicopter cascade in PX4's layout:
-:class:`PositionControl` (50 Hz) -> :class:`AttitudeControl` (250 Hz) -> :class:`RateControl`
-(1 kHz) -> :class:`Mixer`, composed by :class:`QuadrotorCascade`, for a vehicle described by
-:class:`QuadrotorParams` (re-exported from :mod:`robustpid.plants.quadrotor`). Flying another
-simulator's vehicle: :mod:`robustpid.vehicles.conventions` converts its quaternions, angular
-velocities and rotor coefficients to robustpid's. Plots of its runs are in
-:mod:`robustpid.vehicles.plots` (matplotlib, imported when called).
+Every controller lives in :mod:`robustpid.controllers`, the multicopter cascade in
+:mod:`robustpid.controllers.quadrotor` (one module per law) with its conversions from other
+simulators' conventions in :mod:`robustpid.controllers.quadrotor.conventions`. This module
+exports the same objects under the names it has always had, so that code written as
+``from robustpid.vehicles import QuadrotorCascade`` keeps working; new code imports from
+:mod:`robustpid.controllers`. It holds no code of its own.
 """
 
-from robustpid.plants.quadrotor import QuadrotorParams
-from robustpid.vehicles.conventions import (
+from robustpid.controllers import (
     RAD_S_PER_RPM,
     RPM_PER_RAD_S,
-    body_rates_from_world,
-    coefficient_per_rad_s2,
-    coefficient_per_rpm2,
-    drag_torque_from_rpm,
-    quadrotor_params_from_rpm,
-    quaternion_from_xyzw,
-    quaternion_to_xyzw,
-    rad_s_to_rpm,
-    rpm_to_rad_s,
-    thrust_from_rpm,
-    world_rates_from_body,
-)
-from robustpid.vehicles.quadrotor import (
     AttitudeControl,
     AttitudeStatus,
     Mixer,
@@ -33,12 +18,24 @@ from robustpid.vehicles.quadrotor import (
     PositionControl,
     PositionStatus,
     QuadrotorCascade,
+    QuadrotorParams,
     RateControl,
     RateStatus,
     attitude_from_thrust,
+    body_rates_from_world,
+    coefficient_per_rad_s2,
+    coefficient_per_rpm2,
+    drag_torque_from_rpm,
+    quadrotor_params_from_rpm,
+    quaternion_from_xyzw,
     quaternion_multiply,
+    quaternion_to_xyzw,
+    rad_s_to_rpm,
     rate_gains,
+    rpm_to_rad_s,
+    thrust_from_rpm,
     tilt_of,
+    world_rates_from_body,
     yaw_quaternion,
 )
 

@@ -20,7 +20,7 @@ Two kinds of value, two rules:
 - **samples** (a quaternion, a rate, a speed: one per tick): a value of the wrong kind or
   length is an error (``TypeError``, ``ValueError``, naming the argument), but a non-finite
   value is passed on (NaN in, NaN out; an attitude that is zero or not finite gives NaN rates),
-  so that one bad sample reaches :class:`~robustpid.vehicles.QuadrotorCascade`, which counts
+  so that one bad sample reaches :class:`~robustpid.controllers.QuadrotorCascade`, which counts
   it and holds its command, instead of raising in the middle of a control loop;
 - **parameters** (``kf``, ``km``, a speed limit): checked in full, a ``ValueError`` for NaN,
   infinity, zero or a negative value.
@@ -224,7 +224,7 @@ def rpm_to_rad_s(rpm: float) -> float:
 def rad_s_to_rpm(omega: float) -> float:
     """A rotor speed in rad/s as revolutions per minute (``omega * 60 / (2 pi)``).
 
-    For :class:`~robustpid.vehicles.QuadrotorCascade`'s commands to a simulator that takes RPM:
+    For :class:`~robustpid.controllers.QuadrotorCascade`'s commands to a simulator that takes RPM:
     ``[rad_s_to_rpm(w) for w in cascade.update(...)]``.
 
     Parameters

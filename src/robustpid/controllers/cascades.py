@@ -1,7 +1,8 @@
-"""Cascaded controllers for the underactuated plants, with their gains derived on paper.
+"""Cascaded controllers for the pendulum and the cart-pole, with their gains derived on paper.
 
 Standard library only: each factory returns a :class:`~robustpid.Cascade` built from
-:class:`~robustpid.PID` levels. The quadrotor's cascade lives in :mod:`robustpid.vehicles`.
+:class:`~robustpid.PID` levels. The quadrotor's cascade is in
+:mod:`robustpid.controllers.quadrotor`.
 """
 
 from __future__ import annotations

@@ -359,7 +359,7 @@ def _entries() -> list[Entry]:
 
 def _more_entries() -> list[Entry]:
     from robustpid import PID
-    from robustpid.controllers import QuadrotorCascade, rate_gains
+    from robustpid.controllers import LQRController, QuadrotorCascade, rate_gains
     from robustpid.plants import Pendulum
     from robustpid.realtime import LoopRunner, NaiveLoop, RealtimeProfile, TickLog
     from robustpid.sim import PIDLoop, Simulator
@@ -407,6 +407,14 @@ def _more_entries() -> list[Entry]:
                 Param("attitude_hz", divides(1000.0)),
                 Param("position_hz", divides(250.0)),
             ),
+        ),
+        Entry(
+            "LQRController",
+            lambda **kw: LQRController(
+                kw.pop("gains", (-20.0, -1.0, -50.0)), kw.pop("limit", 1.0), lambda t: 0.0, **kw
+            ),
+            {},
+            (Param("limit", positive), Param("rate_hz", positive)),
         ),
         Entry(
             "rate_gains",

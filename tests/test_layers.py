@@ -134,3 +134,23 @@ def test_the_layers_name_every_module_and_the_order_is_complete() -> None:
     assert sorted(ORDER) == sorted({layer for layer, _ in LAYERS})
     for path in FILES:
         _layer(_module(path))
+
+
+CONTROLLERS = sorted((SRC / "robustpid" / "controllers").rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", CONTROLLERS, ids=[_module(p) for p in CONTROLLERS])
+def test_a_controller_reads_no_private_attribute_of_another_object(path: Path) -> None:
+    # a law's state is read through its properties or status (the cascade reads the mixer's
+    # saturation as ``mixer.saturation``, never ``mixer._sat``): ``x._name`` only for x = self
+    for node in ast.walk(ast.parse(path.read_text())):
+        if (
+            isinstance(node, ast.Attribute)
+            and node.attr.startswith("_")
+            and not node.attr.startswith("__")
+        ):
+            owner = ast.unparse(node.value)
+            assert owner in ("self", "cls"), (
+                f"{_module(path)}:{node.lineno} reads {owner}.{node.attr}, a private attribute "
+                "of another object"
+            )

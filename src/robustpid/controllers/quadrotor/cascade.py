@@ -38,8 +38,9 @@ class QuadrotorCascade:
 
     Each slower law runs on the ticks that are due and its output is held as the next level's
     setpoint in between; it integrates the sum of the ``dt`` since its own last tick. The
-    saturation of each level passes outwards (see the module). :meth:`record` gives every
-    level's values for logging, in :attr:`record_names` order.
+    saturation of each level passes outwards (see :mod:`robustpid.controllers.quadrotor`),
+    read from each law's read-only properties. :meth:`record` gives every level's values for
+    logging, in :attr:`record_names` order.
 
     Parameters
     ----------

@@ -750,7 +750,7 @@ def test_the_law_agrees_with_the_twin_on_extreme_samples(cfg: dict[str, Any]) ->
 def test_every_feature_combination_compiles_in_the_call_form_too() -> None:
     from robustpid._law import _source
 
-    feats = ["emap", "weight", "derr", "filter", "rate", "stall", "ilim", "manual", "hold", "seed"]
+    feats = ["emap", "weight", "derr", "filter", "slew", "stall", "ilim", "manual", "hold", "seed"]
     for mask in range(0, 1 << len(feats), 7):
         chosen = {f for i, f in enumerate(feats) if mask >> i & 1}
         for extra in ({"aw", "back"}, {"aw", "clamp", "nominal"}, {"clamped"}):

@@ -159,7 +159,7 @@ def test_one_bad_sample_changes_nothing(cfg: dict[str, Any], seq: list, bad: flo
     assert hit.fault_count == 1
 
 
-FEATURES = ["emap", "weight", "derr", "filter", "rate", "stall", "ilim", "manual", "hold", "seed"]
+FEATURES = ["emap", "weight", "derr", "filter", "slew", "stall", "ilim", "manual", "hold", "seed"]
 STRATEGIES = {None: "none", "clamp": "clamp", "cond": "conditional", "back": "back_calculation"}
 # samples (setpoint, measurement, dt, measurement_rate): a stall (dt > max_dt), a measured rate,
 # saturation both ways; a track() report after the second
@@ -184,7 +184,7 @@ def _pid_with(feats: frozenset[str]) -> PID:
         "setpoint_weight": 0.5 if "weight" in feats else 1.0,
         "derivative_on": "error" if "derr" in feats else "measurement",
         "derivative_cutoff_hz": 20.0 if "filter" in feats else None,
-        "output_rate_limit": 30.0 if "rate" in feats else None,
+        "output_rate_limit": 30.0 if "slew" in feats else None,
         "max_dt": 0.05 if "stall" in feats else None,
         "integral_limits": (-0.8, 0.8) if "ilim" in feats else (None, None),
         "starting_output": 0.3 if "seed" in feats else None,
@@ -238,7 +238,7 @@ def test_every_specialised_law_agrees_with_the_general_law(call: bool) -> None:
             # (the feature set changes on the way: the seed is used up, a stall holds)
             now = slow._features()
             general = reference(now)
-            slow._cfg = (now, *(slow._settings()[f] for f in CFG_FIELDS))
+            slow._cfg = (now, *(slow._settings.law_settings()[f] for f in CFG_FIELDS))
             if call:
                 fast.setpoint = slow.setpoint = sp
                 u = fast(y, dt, rate)
@@ -254,7 +254,7 @@ def test_every_specialised_law_agrees_with_the_general_law(call: bool) -> None:
 
 
 def test_the_general_law_reads_every_setting_and_retunes_like_the_specialised_one() -> None:
-    feats = frozenset({"aw", "back", "filter", "rate"})
+    feats = frozenset({"aw", "back", "filter", "slew"})
     general = reference(feats)
     assert general.fields == CFG_FIELDS
     pid = PID(
@@ -280,7 +280,7 @@ def test_the_general_law_reads_every_setting_and_retunes_like_the_specialised_on
             pid.tunings = (2.0, 1.0, 0.0)
             twin.retune(2.0, 1.0, 0.0)
         else:
-            pid._cfg = (pid._features(), *(pid._settings()[f] for f in CFG_FIELDS))
+            pid._cfg = (pid._features(), *(pid._settings.law_settings()[f] for f in CFG_FIELDS))
         # (after a retune the general law finds no settings: it re-seeds and runs the new law)
         u = general.update(pid, sp, y, dt, rate)
         assert u == pytest.approx(twin.update(sp, y, dt, rate), rel=1e-12, abs=1e-12)

@@ -3,14 +3,14 @@
 CPython pays for every bytecode a feature executes, even when the feature is off: each disabled
 option still costs a test on every update. So the law is written once, below, as an ordinary
 Python function, :func:`_template`, whose options are guarded by flags (``if FILTER:``,
-``if RATE and (NOMINAL or CLAMPED):``, ``x if EMAP else y``). Run with the flags as variables it
+``if SLEW and (NOMINAL or CLAMPED):``, ``x if EMAP else y``). Run with the flags as variables it
 is the general reference law (:func:`reference`). For a given configuration :func:`law_for`
 replaces the flags by constants in its syntax tree, drops the branches that can no longer run
 and compiles the rest (once per feature set, cached), so a PID pays only for the options it uses.
 
 Flags (module-level names in capitals, the parameters of :func:`_template`): ``EMAP`` (an
 error_map is set), ``WEIGHT`` (setpoint weight != 1), ``DERR`` (derivative on error), ``FILTER``
-(derivative low-pass), ``RATE`` (output slew limit), ``STALL`` (max_dt is set), ``NOMINAL`` or
+(derivative low-pass), ``SLEW`` (output slew limit), ``STALL`` (max_dt is set), ``NOMINAL`` or
 ``CLAMPED`` (the dt policy), ``AW`` (any anti-windup) and one of ``CLAMP``, ``COND``, ``BACK``,
 ``ILIM`` (integral limits), ``MANUAL`` (manual mode), ``HOLD`` (integrator hold), ``SEED`` (the
 first sample sets the integral so that the command starts where it was asked to), and ``CALL``:
@@ -42,7 +42,6 @@ __all__ = [
     "CFG_FIELDS",
     "FLAGS",
     "Law",
-    "features_of",
     "install",
     "law_for",
     "plain_class",
@@ -72,7 +71,7 @@ def _template(
     WEIGHT: bool,
     DERR: bool,
     FILTER: bool,
-    RATE: bool,
+    SLEW: bool,
     STALL: bool,
     NOMINAL: bool,
     CLAMPED: bool,
@@ -111,7 +110,7 @@ def _template(
                 omega,
                 lo,
                 hi,
-                rate,
+                slew,
                 i_min,
                 i_max,
                 ff,
@@ -153,7 +152,7 @@ def _template(
         # always uses the measured dt
         if STALL and dt > max_dt:
             return self._stalled(setpoint, measurement, dt, measurement_rate, feedforward)
-        if RATE and (NOMINAL or CLAMPED):
+        if SLEW and (NOMINAL or CLAMPED):
             slew_dt = dt
         if NOMINAL:
             dt = nominal_dt
@@ -226,9 +225,9 @@ def _template(
             raise
 
         # the bounds this step may reach: the output limits, tightened by the slew limit
-        if RATE:
+        if SLEW:
             last_out = self._last_output
-            step = rate * (slew_dt if NOMINAL or CLAMPED else dt)
+            step = slew * (slew_dt if NOMINAL or CLAMPED else dt)
             if last_out + step < hi:
                 hi = last_out + step
             if last_out - step > lo:
@@ -309,18 +308,18 @@ def _template(
                 lo,
                 hi,
             )
-        out = unsat
+        out: float = unsat
         sat = 0
         if out > hi:
             out = hi
-            sat = (1 if hi == self._out_max else 2) if RATE else 1
+            sat = (1 if hi == self._out_max else 2) if SLEW else 1
         elif out < lo:
             out = lo
-            sat = (-1 if lo == self._out_min else -2) if RATE else -1
+            sat = (-1 if lo == self._out_min else -2) if SLEW else -1
         if MANUAL:
             # manual mode: the manual command, which the slew limit also reaches only at its rate
             out = self._manual_output
-            if RATE:
+            if SLEW:
                 if out > hi:
                     out = hi
                 elif out < lo:
@@ -347,76 +346,15 @@ def _template(
 
 # ---------------------------------------------------------------------------- the feature set
 
-#: The flags, in the order of :func:`_template`'s parameters after ``KEY``, and the feature
-#: name each stands for.
-FLAGS: dict[str, str] = {
-    "EMAP": "emap",
-    "WEIGHT": "weight",
-    "DERR": "derr",
-    "FILTER": "filter",
-    "RATE": "rate",
-    "STALL": "stall",
-    "NOMINAL": "nominal",
-    "CLAMPED": "clamped",
-    "AW": "aw",
-    "CLAMP": "clamp",
-    "COND": "cond",
-    "BACK": "back",
-    "ILIM": "ilim",
-    "MANUAL": "manual",
-    "HOLD": "hold",
-    "SEED": "seed",
-    "CALL": "call",
-}
-
-
-def features_of(
-    *,
-    error_map: object,
-    setpoint_weight: float,
-    derivative_on_error: bool,
-    omega: float,
-    rate: float,
-    stall: bool,
-    dt_policy: int,
-    anti_windup: int,
-    integral_limited: bool,
-    manual: bool = False,
-    hold: bool = False,
-    seed: bool = False,
-) -> frozenset[str]:
-    """Return the feature set of a configuration (see the module docstring)."""
-    feats: set[str] = set()
-    if error_map is not None:
-        feats.add("emap")
-    if setpoint_weight != 1.0:
-        feats.add("weight")
-    if derivative_on_error:
-        feats.add("derr")
-    if omega:
-        feats.add("filter")
-    if rate:
-        feats.add("rate")
-    if stall:
-        feats.add("stall")
-    if dt_policy:
-        feats.add(("nominal", "clamped")[dt_policy - 1])
-    if anti_windup:
-        feats.add("aw")
-        feats.add(("clamp", "cond", "back")[anti_windup - 1])
-    if integral_limited:
-        feats.add("ilim")
-    if manual:
-        feats.add("manual")
-    if hold:
-        feats.add("hold")
-    if seed:
-        feats.add("seed")
-    return frozenset(feats)
+#: The flags: the parameters of :func:`_template` after ``KEY``, in their order. The feature
+#: each stands for is its name in lower case (``FILTER``: ``"filter"``); the settings record
+#: (``robustpid.pid._Settings.features``) and the modes (``PID._features``) name the features
+#: a controller uses.
+FLAGS: tuple[str, ...] = tuple(inspect.signature(_template).parameters)[1:]
 
 
 def _flags(feats: frozenset[str]) -> dict[str, bool]:
-    return {flag: name in feats for flag, name in FLAGS.items()}
+    return {flag: flag.lower() in feats for flag in FLAGS}
 
 
 # ---------------------------------------------------------------------------- specialisation
@@ -444,7 +382,7 @@ def _cfg_unpack(tree: ast.AST) -> ast.Assign:
 #: Every setting ``update`` may read from the configuration tuple, in its order (after the
 #: feature set itself); a specialised law unpacks only the ones it reads.
 CFG_FIELDS: tuple[str, ...] = tuple(
-    elt.id  # type: ignore[attr-defined]
+    elt.id
     for elt in _cfg_unpack(_UPDATE).targets[0].elts[1:]  # type: ignore[attr-defined]
 )
 
@@ -662,7 +600,7 @@ def law_for(feats: frozenset[str]) -> Law:
     Parameters
     ----------
     feats : frozenset of str
-        A feature set, as :func:`features_of` returns it.
+        A feature set, as ``PID._features`` returns it (the flags' names in lower case).
     """
     law = _cache.get(feats)
     if law is None:
@@ -681,7 +619,7 @@ def reference(feats: frozenset[str]) -> Law:
     Parameters
     ----------
     feats : frozenset of str
-        A feature set, as :func:`features_of` returns it.
+        A feature set, as ``PID._features`` returns it (the flags' names in lower case).
     """
     flags = _flags(feats)
     flags["CALL"] = False
@@ -731,7 +669,7 @@ def _specialised_class(base: type, law: Law) -> type:
         update.__doc__ = PID.update.__doc__
         update.__qualname__ = f"{base.__qualname__}.update"
         namespace["update"] = update
-        if base.__call__ is PID.__call__:  # type: ignore[comparison-overlap]
+        if base.__call__ is PID.__call__:
             call = law.call
             call.__doc__ = PID.__call__.__doc__
             call.__qualname__ = f"{base.__qualname__}.__call__"
@@ -754,7 +692,7 @@ def install(pid: PID, feats: frozenset[str], settings: dict[str, Any]) -> None:
     pid : PID
         The controller.
     feats : frozenset of str
-        Its feature set (:func:`features_of`).
+        Its feature set (``PID._features``).
     settings : dict
         Every name of :data:`CFG_FIELDS` and its value.
     """

@@ -7,29 +7,31 @@ common path, so one update costs a few hundred nanoseconds on CPython.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+import inspect
 import math
 import time
 from collections.abc import Callable
-from typing import Any, NamedTuple
+from dataclasses import KW_ONLY, dataclass, field
+from typing import Any, Concatenate, Generic, NamedTuple, ParamSpec, TypeVar, overload
 
 from robustpid import _validate
-from robustpid._law import (
-    FAULT_APPLIED,
-    FAULT_CLOCK,
-    FAULT_DT,
-    FAULT_ERROR,
-    FAULT_FEEDFORWARD,
-    FAULT_INPUT,
-    FAULT_MAP,
-    FAULT_MAP_VALUE,
-    FAULT_NONE,
-    FAULT_OVERFLOW,
-    FAULT_RATE,
-    FAULT_STEP,
-    features_of,
-    install,
-    plain_class,
-)
+
+# (the fault codes are this module's too: a loop compares PID.last_fault with them)
+from robustpid._law import FAULT_APPLIED as FAULT_APPLIED
+from robustpid._law import FAULT_CLOCK as FAULT_CLOCK
+from robustpid._law import FAULT_DT as FAULT_DT
+from robustpid._law import FAULT_ERROR as FAULT_ERROR
+from robustpid._law import FAULT_FEEDFORWARD as FAULT_FEEDFORWARD
+from robustpid._law import FAULT_INPUT as FAULT_INPUT
+from robustpid._law import FAULT_MAP as FAULT_MAP
+from robustpid._law import FAULT_MAP_VALUE as FAULT_MAP_VALUE
+from robustpid._law import FAULT_NONE as FAULT_NONE
+from robustpid._law import FAULT_OVERFLOW as FAULT_OVERFLOW
+from robustpid._law import FAULT_RATE as FAULT_RATE
+from robustpid._law import FAULT_STEP as FAULT_STEP
+from robustpid._law import install, plain_class
 
 __all__ = ["ANTI_WINDUP_STRATEGIES", "DT_POLICIES", "PID", "PIDComponents"]
 
@@ -43,9 +45,6 @@ ANTI_WINDUP_STRATEGIES = ("none", "clamp", "conditional", "back_calculation")
 #: Names accepted by ``PID(dt_policy=...)``.
 DT_POLICIES = ("measured", "nominal", "clamped")
 _DERIVATIVE_ON = ("measurement", "error")
-
-_AW_NONE, _AW_CLAMP, _AW_CONDITIONAL, _AW_BACK = 0, 1, 2, 3
-_DT_MEASURED, _DT_NOMINAL, _DT_CLAMPED = 0, 1, 2
 
 
 class PIDComponents(NamedTuple):
@@ -86,18 +85,351 @@ _limits = _validate.limits
 _flag = _validate.flag
 
 
-def _choice(name: str, value: object, choices: tuple[str, ...]) -> int:
-    return choices.index(_validate.choice(name, value, choices))
-
-
-def _bounds(name: str, value: object) -> tuple[float, float]:
-    # limits as two floats, -inf / +inf where unbounded
-    lo, hi = _limits(name, value)
+def _bounds(limits: tuple[float | None, float | None]) -> tuple[float, float]:
+    # checked limits as two floats, -inf / +inf where unbounded
+    lo, hi = limits
     return (-_INF if lo is None else lo, _INF if hi is None else hi)
 
 
 def _shown_limits(lo: float, hi: float) -> str:
     return repr((None if lo == -_INF else lo, None if hi == _INF else hi))
+
+
+def _clock_rule(name: str, value: object) -> Callable[[], float]:
+    if not callable(value):
+        raise TypeError(f"{name} must be callable, got {value!r}")
+    return value
+
+
+def _optional_finite(name: str, value: object) -> float | None:
+    return None if value is None else _finite(name, value)
+
+
+def _optional_map(name: str, value: object) -> Callable[[float], float] | None:
+    return None if value is None else _validate.unary_callable(name, value)
+
+
+def _one_of(choices: tuple[str, ...]) -> Callable[[str, object], str]:
+    def rule(name: str, value: object) -> str:
+        return _validate.choice(name, value, choices)
+
+    return rule
+
+
+def _bounded(name: str, value: object) -> tuple[float | None, float | None]:
+    # limits, an infinite bound written as None (unbounded on that side)
+    lo, hi = _limits(name, value)
+    return (None if lo == -_INF else lo, None if hi == _INF else hi)
+
+
+def _dt_pair(name: str, value: object) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    lo, hi = _limits(name, value)
+    if lo is None or hi is None:
+        raise ValueError(f"{name} needs both bounds")
+    return (_positive(f"{name}[0]", lo), _positive(f"{name}[1]", hi))
+
+
+def _rule(
+    check: Callable[[str, Any], Any], doc: str = "", *, settable: bool = True, live: bool = False
+) -> dict[str, Any]:
+    # A field's metadata: ``check(name, value)`` returns the value checked (and converted: an
+    # int to a float, an infinite limit to None) or raises; ``doc`` is the docstring of the PID
+    # attribute that shows it; ``settable``: that attribute may be assigned (else the option is
+    # fixed at construction); ``live``: written at run time through a property of its own (the
+    # gains, published to the law from any thread, and the setpoint, set every tick), so that
+    # the record holds the gains the law runs with and the setpoint given at construction.
+    return {"check": check, "doc": doc, "settable": settable, "live": live}
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """Every option of a :class:`PID`, checked: the one source of their defaults and rules.
+
+    The fields are ``PID``'s constructor arguments, in their order, with their defaults (the
+    constructor takes this signature); each field's metadata holds its rule (see :func:`_rule`).
+    A record is checked whole when it is made, also by :func:`dataclasses.replace` (a setter's
+    path, :meth:`PID._configure`). ``PID``'s ``repr`` lists the fields that differ from their
+    defaults, each option is a ``PID`` attribute (:class:`_Setting`), and :meth:`features` and
+    :meth:`law_settings` are what the law is specialised for and what it reads
+    (:mod:`robustpid._law`). The law never reads the record: it reads the constants that
+    :meth:`law_settings` gives, bound when it is installed.
+    """
+
+    kp: float = field(metadata=_rule(_gain, live=True))
+    ki: float = field(default=0.0, metadata=_rule(_gain, live=True))
+    kd: float = field(default=0.0, metadata=_rule(_gain, live=True))
+    _: KW_ONLY
+    setpoint: float = field(default=0.0, metadata=_rule(_finite, live=True))
+    output_limits: tuple[float | None, float | None] = field(
+        default=(None, None),
+        metadata=_rule(
+            _bounded, "The command bounds ``(low, high)`` [output units]; ``None`` means unbounded."
+        ),
+    )
+    anti_windup: str = field(
+        default="clamp",
+        metadata=_rule(
+            _one_of(ANTI_WINDUP_STRATEGIES),
+            "The anti-windup strategy; may be changed between updates (the integral is kept).",
+        ),
+    )
+    integral_limits: tuple[float | None, float | None] = field(
+        default=(None, None),
+        metadata=_rule(
+            _bounded, "Hard bounds on the integral term ``(low, high)`` [output units]."
+        ),
+    )
+    tracking_time: float | None = field(
+        default=None,
+        metadata=_rule(
+            _optional_positive,
+            "``Tt`` of back-calculation [s] as set (``None``: the Åström–Hägglund default).",
+        ),
+    )
+    derivative_on: str = field(
+        default="measurement",
+        metadata=_rule(
+            _one_of(_DERIVATIVE_ON),
+            '``"measurement"`` or ``"error"``: what the D term differentiates.',
+            settable=False,
+        ),
+    )
+    derivative_cutoff_hz: float | None = field(
+        default=None,
+        metadata=_rule(
+            _optional_positive,
+            "Cutoff of the derivative low-pass [Hz], or ``None`` for no filter.",
+        ),
+    )
+    setpoint_weight: float = field(default=1.0, metadata=_rule(_finite, live=True))
+    output_rate_limit: float | None = field(
+        default=None,
+        metadata=_rule(
+            _optional_positive,
+            """The largest ``|du/dt|`` [output units / s], or ``None``.
+
+        It holds in every mode: in manual mode (and across :meth:`set_auto_mode`) the command
+        moves towards :attr:`manual_output` at this rate, it does not jump there.
+        """,
+        ),
+    )
+    feedforward: float = field(
+        default=0.0, metadata=_rule(_finite, "The constant feed-forward [output units].")
+    )
+    error_map: Callable[[float], float] | None = field(
+        default=None,
+        metadata=_rule(
+            _optional_map,
+            "The map applied to the error and its changes, or ``None``.",
+            settable=False,
+        ),
+    )
+    dt_policy: str = field(
+        default="measured",
+        metadata=_rule(_one_of(DT_POLICIES), "Which ``dt`` the I and D terms use.", settable=False),
+    )
+    nominal_dt: float | None = field(
+        default=None,
+        metadata=_rule(
+            _optional_positive, "The loop period [s] of ``dt_policy='nominal'``.", settable=False
+        ),
+    )
+    dt_limits: tuple[float, float] | None = field(
+        default=None,
+        metadata=_rule(
+            _dt_pair, "``(min, max)`` [s] of ``dt_policy='clamped'``, or ``None``.", settable=False
+        ),
+    )
+    max_dt: float | None = field(
+        default=None,
+        metadata=_rule(
+            _optional_positive, "The longest ``dt`` that is not a stalled loop [s], or ``None``."
+        ),
+    )
+    starting_output: float | None = field(
+        default=None,
+        metadata=_rule(
+            _optional_finite,
+            "The command a new (or reset) controller starts from, or ``None``.",
+            settable=False,
+        ),
+    )
+    clock: Callable[[], float] = field(
+        default=time.monotonic,
+        metadata=_rule(
+            _clock_rule, "The monotonic clock read by ``update(..., dt=None)``.", settable=False
+        ),
+    )
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, f.metadata["check"](f.name, getattr(self, f.name)))
+        self._check()
+
+    def _check(self) -> None:
+        # the rules between fields: contradictory settings are refused
+        policy = self.dt_policy
+        if policy == "nominal" and self.nominal_dt is None:
+            raise ValueError('dt_policy="nominal" needs nominal_dt')
+        if (policy == "clamped") != (self.dt_limits is not None):
+            raise ValueError('dt_limits goes with dt_policy="clamped", and it needs them')
+        max_dt = self.max_dt
+        if max_dt is not None:
+            nominal = self.nominal_dt
+            if nominal is not None and max_dt < nominal:
+                raise ValueError(
+                    f"max_dt={max_dt!r} is below nominal_dt={nominal!r}: every tick at the loop "
+                    "period would count as a stalled loop"
+                )
+            if self.dt_limits is not None and max_dt < self.dt_limits[1]:
+                raise ValueError(
+                    f"max_dt={max_dt!r} is below the dt_limits maximum {self.dt_limits[1]!r}: a "
+                    "dt that dt_limits lets through would count as a stalled loop"
+                )
+        # Integral limits that overlap neither the output limits nor the output limits shifted
+        # by the feed-forward (the integral trims around it) leave no integral for which the
+        # command at zero error is inside the limits: every steady state would be saturated.
+        lo, hi = _bounds(self.output_limits)
+        i_min, i_max = _bounds(self.integral_limits)
+        ff = self.feedforward
+        if (i_min > hi or i_max < lo) and (i_min + ff > hi or i_max + ff < lo):
+            shown = f" (nor those limits minus the feedforward {ff!r})" if ff else ""
+            raise ValueError(
+                f"integral_limits {_shown_limits(i_min, i_max)} cannot overlap output_limits "
+                f"{_shown_limits(lo, hi)}{shown}: the integral alone would hold every command "
+                "beyond a limit"
+            )
+
+    def trusted(self, **changes: Any) -> _Settings:
+        """A copy with ``changes``, not checked: for values checked already (published gains)."""
+        new = copy.copy(self)
+        for name, value in changes.items():
+            object.__setattr__(new, name, value)
+        return new
+
+    def features(self) -> frozenset[str]:
+        """The features of :mod:`robustpid._law` these settings use (the modes aside)."""
+        feats: set[str] = set()
+        if self.error_map is not None:
+            feats.add("emap")
+        if self.setpoint_weight != 1.0:
+            feats.add("weight")
+        if self.derivative_on == "error":
+            feats.add("derr")
+        if self.derivative_cutoff_hz is not None:
+            feats.add("filter")
+        if self.output_rate_limit is not None:
+            feats.add("slew")
+        if self.max_dt is not None:
+            feats.add("stall")
+        if self.dt_policy != "measured":
+            feats.add(self.dt_policy)  # "nominal", "clamped"
+        if self.anti_windup != "none":
+            feats.add("aw")
+            feats.add(_AW_FEATURES[self.anti_windup])
+        if self.integral_limits != (None, None):
+            feats.add("ilim")
+        return frozenset(feats)
+
+    def law_settings(self) -> dict[str, Any]:
+        """Every setting the law may read (:data:`robustpid._law.CFG_FIELDS`), by name."""
+        lo, hi = _bounds(self.output_limits)
+        i_min, i_max = _bounds(self.integral_limits)
+        dt_min, dt_max = (0.0, _INF) if self.dt_limits is None else self.dt_limits
+        cutoff = self.derivative_cutoff_hz
+        return {
+            "kp": self.kp,
+            "ki": self.ki,
+            "kd": self.kd,
+            "b": self.setpoint_weight,
+            "emap": self.error_map,
+            "omega": 0.0 if cutoff is None else _TWO_PI * cutoff,
+            "lo": lo,
+            "hi": hi,
+            "slew": self.output_rate_limit or 0.0,
+            "i_min": i_min,
+            "i_max": i_max,
+            "ff": self.feedforward,
+            "max_dt": _INF if self.max_dt is None else self.max_dt,
+            "nominal_dt": self.nominal_dt,
+            "dt_min": dt_min,
+            "dt_max": dt_max,
+            "tt_inv": self.tracking_inverse(),
+        }
+
+    def tracking_inverse(self) -> float:
+        """``1 / Tt`` of back-calculation [1/s] (0 without an integral)."""
+        kp, ki, kd = self.kp, self.ki, self.kd
+        if ki == 0.0:
+            return 0.0
+        if self.tracking_time is not None:
+            return 1.0 / self.tracking_time
+        if kd > 0.0:
+            tt = math.sqrt(kd / ki)  # sqrt(Ti * Td) = sqrt((kp / ki) * (kd / kp))
+        elif kp > 0.0:
+            tt = kp / ki  # Ti
+        else:
+            return 1.0
+        return 1.0 / (tt if tt > _MIN_TRACKING_TIME else _MIN_TRACKING_TIME)
+
+
+_AW_FEATURES = {"clamp": "clamp", "conditional": "cond", "back_calculation": "back"}
+_FIELDS = {f.name: f for f in dataclasses.fields(_Settings)}
+
+
+def _checked(name: str, value: object) -> Any:
+    # ``value`` checked by the rule of the settings field ``name``
+    return _FIELDS[name].metadata["check"](name, value)
+
+
+_T = TypeVar("_T")
+_P = ParamSpec("_P")
+
+
+class _Setting(Generic[_T]):
+    """A :class:`PID` attribute that shows one field of its settings record.
+
+    Reading it reads the record; assigning it (where the field's rule allows) is
+    ``PID._configure(name=value)``: the whole record is checked again and the law re-specialised.
+    Its docstring is the field's.
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        rule = _FIELDS[name].metadata
+        self.name = name
+        self.settable: bool = rule["settable"]
+        self.__doc__ = rule["doc"]
+
+    @overload
+    def __get__(self, pid: None, owner: type | None = None) -> _Setting[_T]: ...
+    @overload
+    def __get__(self, pid: PID, owner: type | None = None) -> _T: ...
+    def __get__(self, pid: PID | None, owner: type | None = None) -> _T | _Setting[_T]:
+        if pid is None:
+            return self
+        return getattr(pid._settings, self.name)  # type: ignore[no-any-return]
+
+    def __set__(self, pid: PID, value: _T) -> None:
+        if not self.settable:
+            raise AttributeError(f"{self.name} is fixed at construction: make a new PID")
+        pid._configure(**{self.name: value})
+
+
+def _takes(
+    record: Callable[_P, object],
+) -> Callable[[Callable[..., None]], Callable[Concatenate[Any, _P], None]]:
+    # A constructor that takes the signature of ``record`` (for type checkers and inspect).
+    def decorate(init: Callable[..., None]) -> Callable[Concatenate[Any, _P], None]:
+        params = list(inspect.signature(record).parameters.values())
+        self = inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)
+        init.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
+            [self, *params], return_annotation="None"
+        )
+        return init
+
+    return decorate
 
 
 class PID:
@@ -244,14 +576,7 @@ class PID:
         "_aw",
         "_cfg",
         "_clock",
-        "_cutoff_hz",
-        "_d_on_error",
         "_d_state",
-        "_dt_max",
-        "_dt_min",
-        "_dt_policy",
-        "_error_map",
-        "_ff",
         "_ff_used",
         "_gains",
         "_gap",
@@ -263,231 +588,160 @@ class PID:
         "_last_output",
         "_last_time",
         "_manual_output",
-        "_max_dt",
-        "_nominal_dt",
-        "_omega",
         "_out_max",
         "_out_min",
         "_prev_meas",
         "_prev_sp",
-        "_rate",
         "_sat",
         "_sat_dir",
         "_sat_sticky",
         "_seed",
         "_setpoint",
-        "_starting_output",
+        "_settings",
         "_target",
         "_track_pending",
-        "_tt_inv",
-        "_tt_user",
         "fault_count",
         "last_fault",
         "stall_count",
     )
 
-    # types of the slots mypy cannot infer
+    # the slots' types
+    _settings: _Settings  # every option, checked (the gains the law runs with)
+    _target: tuple[float, float, float, float]  # the gains published (kp, ki, kd, b)
+    _gains: tuple[float, float, float, float]  # the gains the law runs with
+    _setpoint: float
+    # copies of settings that paths run every tick read (set by _apply only)
+    _out_min: float
+    _out_max: float
+    _i_min: float
+    _i_max: float
+    _aw: int
+    _clock: Callable[[], float]
+    # the state
     _cfg: tuple[Any, ...] | None
+    _alpha: float
+    _alpha_dt: float
+    _auto: bool
+    _hold: bool
+    _seed: float | None
     _integral: float
     _last_output: float
     _gap: float
+    _gap_base: float
+    _sat: int
+    _sat_dir: int
+    _sat_sticky: int
+    _track_pending: bool
     _last_time: float | None
     _prev_meas: float | None
+    _prev_sp: float
+    _d_state: float
+    _ff_used: float
     _manual_output: float
+    fault_count: int
+    stall_count: int
+    last_fault: str
 
-    def __init__(
-        self,
-        kp: float,
-        ki: float = 0.0,
-        kd: float = 0.0,
-        *,
-        setpoint: float = 0.0,
-        output_limits: tuple[float | None, float | None] = (None, None),
-        anti_windup: str = "clamp",
-        integral_limits: tuple[float | None, float | None] = (None, None),
-        tracking_time: float | None = None,
-        derivative_on: str = "measurement",
-        derivative_cutoff_hz: float | None = None,
-        setpoint_weight: float = 1.0,
-        output_rate_limit: float | None = None,
-        feedforward: float = 0.0,
-        error_map: Callable[[float], float] | None = None,
-        dt_policy: str = "measured",
-        nominal_dt: float | None = None,
-        dt_limits: tuple[float, float] | None = None,
-        max_dt: float | None = None,
-        starting_output: float | None = None,
-        clock: Callable[[], float] = time.monotonic,
-    ) -> None:
-        gains = (_gain("kp", kp), _gain("ki", ki), _gain("kd", kd))
-        b = _finite("setpoint_weight", setpoint_weight)
-        self._aw = _choice("anti_windup", anti_windup, ANTI_WINDUP_STRATEGIES)
-        self._d_on_error = _choice("derivative_on", derivative_on, _DERIVATIVE_ON) == 1
-        self._cutoff_hz = _optional_positive("derivative_cutoff_hz", derivative_cutoff_hz)
-        self._omega = 0.0 if self._cutoff_hz is None else _TWO_PI * self._cutoff_hz
-        self._tt_user = _optional_positive("tracking_time", tracking_time)
-        rate = _optional_positive("output_rate_limit", output_rate_limit)
-        self._rate = 0.0 if rate is None else rate
-        self._ff = _finite("feedforward", feedforward)
-        self._setpoint = _finite("setpoint", setpoint)
-        self._error_map = (
-            None if error_map is None else _validate.unary_callable("error_map", error_map)
+    @_takes(_Settings)
+    def __init__(self, *args: Any, **options: Any) -> None:
+        # the arguments are the fields of _Settings, which checks them
+        try:
+            settings = _Settings(*args, **options)
+        except TypeError as e:
+            if _Settings.__qualname__ not in str(e):
+                raise
+            # a missing or unknown argument: say it of the PID
+            raise TypeError(
+                str(e).replace(_Settings.__qualname__, type(self).__qualname__)
+            ) from None
+        self._setpoint = settings.setpoint
+        self._target = self._gains = (
+            settings.kp,
+            settings.ki,
+            settings.kd,
+            settings.setpoint_weight,
         )
-        policy = _choice("dt_policy", dt_policy, DT_POLICIES)
-        self._dt_policy = policy
-        self._nominal_dt = _optional_positive("nominal_dt", nominal_dt)
-        if policy == _DT_NOMINAL and self._nominal_dt is None:
-            raise ValueError('dt_policy="nominal" needs nominal_dt')
-        self._dt_min, self._dt_max = 0.0, _INF
-        if dt_limits is not None:
-            lo, hi = _limits("dt_limits", dt_limits)
-            if lo is None or hi is None:
-                raise ValueError("dt_limits needs both bounds")
-            self._dt_min = _positive("dt_limits[0]", lo)
-            self._dt_max = _positive("dt_limits[1]", hi)
-        if (policy == _DT_CLAMPED) != (dt_limits is not None):
-            raise ValueError('dt_limits goes with dt_policy="clamped", and it needs them')
-        mdt = _optional_positive("max_dt", max_dt)
-        self._max_dt = _INF if mdt is None else mdt
-        self._check_max_dt(self._max_dt)
-        if not callable(clock):
-            raise TypeError(f"clock must be callable, got {clock!r}")
-        self._clock = clock
-        self._starting_output = (
-            None if starting_output is None else _finite("starting_output", starting_output)
-        )
-        self._out_min, self._out_max = _bounds("output_limits", output_limits)
-        self._i_min, self._i_max = _bounds("integral_limits", integral_limits)
-        self._check_overlap(self._out_min, self._out_max, self._i_min, self._i_max, self._ff)
-        self._gains = (*gains, b)
-        self._target = self._gains
-        self._tt_inv = self._tracking_inverse(self._gains)
+        self._apply(settings)
         self.reset()
+
+    def _apply(self, settings: _Settings) -> None:
+        # make ``settings`` the controller's (with the gains it runs with, self._gains); the law
+        # is re-specialised by _compile
+        self._settings = settings
+        self._out_min, self._out_max = _bounds(settings.output_limits)
+        self._i_min, self._i_max = _bounds(settings.integral_limits)
+        self._aw = ANTI_WINDUP_STRATEGIES.index(settings.anti_windup)
+        self._clock = settings.clock
+
+    def _configure(self, **changes: Any) -> None:
+        # The setters' one path: the record with ``changes`` is checked whole (a refused change
+        # changes nothing), then the state is fitted to it and the law re-specialised.
+        self._apply(dataclasses.replace(self._settings, **changes))
+        if "output_limits" in changes:
+            lo, hi = self._out_min, self._out_max
+            self._last_output = min(max(self._last_output, lo), hi)
+            self._manual_output = min(max(self._manual_output, lo), hi)
+        if "output_limits" in changes or "feedforward" in changes:
+            self._fit_integral()
+        if "derivative_cutoff_hz" in changes:
+            self._alpha_dt = -1.0  # the filter's coefficient is computed again
+        if "anti_windup" in changes and self._track_pending and not self._aw:
+            self._end_track()  # "none" ignores the report (and would never clear it)
+        self._compile()
+        if "integral_limits" in changes:
+            self._integral = min(max(self._integral, self._i_min), self._i_max)
+
+    def _current(self) -> _Settings:
+        # the settings as a user sees them: the gains published and the setpoint now
+        kp, ki, kd, b = self._target
+        return self._settings.trusted(
+            kp=kp, ki=ki, kd=kd, setpoint_weight=b, setpoint=self._setpoint
+        )
 
     def _features(self) -> frozenset[str]:
         # the options this configuration and mode use (see robustpid._law)
-        return features_of(
-            error_map=self._error_map,
-            setpoint_weight=self._gains[3],
-            derivative_on_error=self._d_on_error,
-            omega=self._omega,
-            rate=self._rate,
-            stall=self._max_dt != _INF,
-            dt_policy=self._dt_policy,
-            anti_windup=self._aw,
-            integral_limited=self._i_min != -_INF or self._i_max != _INF,
-            manual=not self._auto,
-            hold=self._hold,
-            seed=self._seed is not None,
-        )
-
-    def _settings(self) -> dict[str, Any]:
-        # every setting the law may read (robustpid._law.CFG_FIELDS), by name
-        kp, ki, kd, b = self._gains
-        return {
-            "kp": kp,
-            "ki": ki,
-            "kd": kd,
-            "b": b,
-            "emap": self._error_map,
-            "omega": self._omega,
-            "lo": self._out_min,
-            "hi": self._out_max,
-            "rate": self._rate,
-            "i_min": self._i_min,
-            "i_max": self._i_max,
-            "ff": self._ff,
-            "max_dt": self._max_dt,
-            "nominal_dt": self._nominal_dt,
-            "dt_min": self._dt_min,
-            "dt_max": self._dt_max,
-            "tt_inv": self._tt_inv,
-        }
+        feats = self._settings.features()
+        modes = []
+        if not self._auto:
+            modes.append("manual")
+        if self._hold:
+            modes.append("hold")
+        if self._seed is not None:
+            modes.append("seed")
+        return feats.union(modes) if modes else feats
 
     def _compile(self) -> None:
         # run the update law compiled for this configuration and mode (robustpid._law)
-        install(self, self._features(), self._settings())
+        install(self, self._features(), self._settings.law_settings())
 
     # ------------------------------------------------------------------ configuration
 
-    @staticmethod
-    def _check_overlap(lo: float, hi: float, i_min: float, i_max: float, ff: float) -> None:
-        # Integral limits that overlap neither the output limits nor the output limits shifted
-        # by the feed-forward (the integral trims around it) leave no integral for which the
-        # command at zero error is inside the limits: every steady state would be saturated.
-        if (i_min > hi or i_max < lo) and (i_min + ff > hi or i_max + ff < lo):
-            shown = f" (nor those limits minus the feedforward {ff!r})" if ff else ""
-            raise ValueError(
-                f"integral_limits {_shown_limits(i_min, i_max)} cannot overlap output_limits "
-                f"{_shown_limits(lo, hi)}{shown}: the integral alone would hold every command "
-                "beyond a limit"
-            )
-
-    def _check_max_dt(self, max_dt: float) -> None:
-        nominal = self._nominal_dt
-        if nominal is not None and max_dt < nominal:
-            raise ValueError(
-                f"max_dt={max_dt!r} is below nominal_dt={nominal!r}: every tick at the loop "
-                "period would count as a stalled loop"
-            )
-        if self._dt_max != _INF and max_dt < self._dt_max:
-            raise ValueError(
-                f"max_dt={max_dt!r} is below the dt_limits maximum {self._dt_max!r}: a dt that "
-                "dt_limits lets through would count as a stalled loop"
-            )
-
-    def _tracking_inverse(self, gains: tuple[float, float, float, float]) -> float:
-        kp, ki, kd, _ = gains
-        if ki == 0.0:
-            return 0.0
-        if self._tt_user is not None:
-            return 1.0 / self._tt_user
-        if kd > 0.0:
-            tt = math.sqrt(kd / ki)  # sqrt(Ti * Td) = sqrt((kp / ki) * (kd / kp))
-        elif kp > 0.0:
-            tt = kp / ki  # Ti
-        else:
-            return 1.0
-        return 1.0 / (tt if tt > _MIN_TRACKING_TIME else _MIN_TRACKING_TIME)
-
-    @property
-    def output_limits(self) -> tuple[float | None, float | None]:
-        """The command bounds ``(low, high)`` [output units]; ``None`` means unbounded."""
-        lo, hi = self._out_min, self._out_max
-        return (None if lo == -_INF else lo, None if hi == _INF else hi)
-
-    @output_limits.setter
-    def output_limits(self, limits: tuple[float | None, float | None]) -> None:
-        lo, hi = _bounds("output_limits", limits)
-        self._check_overlap(lo, hi, self._i_min, self._i_max, self._ff)
-        self._out_min, self._out_max = lo, hi
-        self._last_output = min(max(self._last_output, lo), hi)
-        self._manual_output = min(max(self._manual_output, lo), hi)
-        self._fit_integral()
-        self._compile()
+    # each option is an attribute that reads the settings record (and its setter, where there
+    # is one, is _configure); the gains and the setpoint have properties of their own
+    output_limits = _Setting[tuple[float | None, float | None]]()
+    anti_windup = _Setting[str]()
+    integral_limits = _Setting[tuple[float | None, float | None]]()
+    tracking_time = _Setting[float | None]()
+    derivative_on = _Setting[str]()
+    derivative_cutoff_hz = _Setting[float | None]()
+    output_rate_limit = _Setting[float | None]()
+    feedforward = _Setting[float]()
+    error_map = _Setting[Callable[[float], float] | None]()
+    dt_policy = _Setting[str]()
+    nominal_dt = _Setting[float | None]()
+    dt_limits = _Setting[tuple[float, float] | None]()
+    max_dt = _Setting[float | None]()
+    starting_output = _Setting[float | None]()
+    clock = _Setting[Callable[[], float]]()
 
     def _fit_integral(self) -> None:
         # After the limits or the feed-forward change, an integral that alone would drive the
         # command past a limit is windup the change created: cut it back (not with "none").
         if self._aw:
-            ff = self._ff
+            ff = self._settings.feedforward
             top = self._out_max - ff
             bottom = self._out_min - ff
             self._integral = min(max(self._integral, bottom), top)
-
-    @property
-    def integral_limits(self) -> tuple[float | None, float | None]:
-        """Hard bounds on the integral term ``(low, high)`` [output units]."""
-        lo, hi = self._i_min, self._i_max
-        return (None if lo == -_INF else lo, None if hi == _INF else hi)
-
-    @integral_limits.setter
-    def integral_limits(self, limits: tuple[float | None, float | None]) -> None:
-        i_min, i_max = _bounds("integral_limits", limits)
-        self._check_overlap(self._out_min, self._out_max, i_min, i_max, self._ff)
-        self._i_min, self._i_max = i_min, i_max
-        self._compile()
-        self._integral = min(max(self._integral, self._i_min), self._i_max)
 
     @property
     def tunings(self) -> tuple[float, float, float]:
@@ -510,7 +764,7 @@ class PID:
             kp, ki, kd = gains
         except (TypeError, ValueError):
             raise TypeError(f"tunings must be (kp, ki, kd), got {gains!r}") from None
-        self._publish((_gain("kp", kp), _gain("ki", ki), _gain("kd", kd), self._target[3]))
+        self._publish((_checked("kp", kp), _checked("ki", ki), _checked("kd", kd), self._target[3]))
 
     def _publish(self, gains: tuple[float, float, float, float]) -> None:
         # Safe from any thread: one reference store for the gains, then the settings tuple is
@@ -526,7 +780,7 @@ class PID:
     @kp.setter
     def kp(self, value: float) -> None:
         t = self._target
-        self._publish((_gain("kp", value), t[1], t[2], t[3]))
+        self._publish((_checked("kp", value), t[1], t[2], t[3]))
 
     @property
     def ki(self) -> float:
@@ -536,7 +790,7 @@ class PID:
     @ki.setter
     def ki(self, value: float) -> None:
         t = self._target
-        self._publish((t[0], _gain("ki", value), t[2], t[3]))
+        self._publish((t[0], _checked("ki", value), t[2], t[3]))
 
     @property
     def kd(self) -> float:
@@ -546,7 +800,7 @@ class PID:
     @kd.setter
     def kd(self, value: float) -> None:
         t = self._target
-        self._publish((t[0], t[1], _gain("kd", value), t[3]))
+        self._publish((t[0], t[1], _checked("kd", value), t[3]))
 
     @property
     def setpoint_weight(self) -> float:
@@ -556,83 +810,7 @@ class PID:
     @setpoint_weight.setter
     def setpoint_weight(self, value: float) -> None:
         t = self._target
-        self._publish((t[0], t[1], t[2], _finite("setpoint_weight", value)))
-
-    @property
-    def feedforward(self) -> float:
-        """The constant feed-forward [output units]."""
-        return self._ff
-
-    @feedforward.setter
-    def feedforward(self, value: float) -> None:
-        ff = _finite("feedforward", value)
-        self._check_overlap(self._out_min, self._out_max, self._i_min, self._i_max, ff)
-        self._ff = ff
-        self._fit_integral()
-        self._compile()
-
-    @property
-    def derivative_cutoff_hz(self) -> float | None:
-        """Cutoff of the derivative low-pass [Hz], or ``None`` for no filter."""
-        return self._cutoff_hz
-
-    @derivative_cutoff_hz.setter
-    def derivative_cutoff_hz(self, value: float | None) -> None:
-        self._cutoff_hz = _optional_positive("derivative_cutoff_hz", value)
-        self._omega = 0.0 if self._cutoff_hz is None else _TWO_PI * self._cutoff_hz
-        self._alpha_dt = -1.0
-        self._compile()
-
-    @property
-    def output_rate_limit(self) -> float | None:
-        """The largest ``|du/dt|`` [output units / s], or ``None``.
-
-        It holds in every mode: in manual mode (and across :meth:`set_auto_mode`) the command
-        moves towards :attr:`manual_output` at this rate, it does not jump there.
-        """
-        return self._rate or None
-
-    @output_rate_limit.setter
-    def output_rate_limit(self, value: float | None) -> None:
-        rate = _optional_positive("output_rate_limit", value)
-        self._rate = 0.0 if rate is None else rate
-        self._compile()
-
-    @property
-    def anti_windup(self) -> str:
-        """The anti-windup strategy; may be changed between updates (the integral is kept)."""
-        return ANTI_WINDUP_STRATEGIES[self._aw]
-
-    @anti_windup.setter
-    def anti_windup(self, value: str) -> None:
-        self._aw = _choice("anti_windup", value, ANTI_WINDUP_STRATEGIES)
-        if self._track_pending and not self._aw:
-            self._end_track()  # "none" ignores the report (and would never clear it)
-        self._compile()
-
-    @property
-    def tracking_time(self) -> float | None:
-        """``Tt`` of back-calculation [s] as set (``None``: the Åström–Hägglund default)."""
-        return self._tt_user
-
-    @tracking_time.setter
-    def tracking_time(self, value: float | None) -> None:
-        self._tt_user = _optional_positive("tracking_time", value)
-        self._tt_inv = self._tracking_inverse(self._gains)
-        self._compile()
-
-    @property
-    def max_dt(self) -> float | None:
-        """The longest ``dt`` that is not a stalled loop [s], or ``None``."""
-        return None if self._max_dt == _INF else self._max_dt
-
-    @max_dt.setter
-    def max_dt(self, value: float | None) -> None:
-        mdt = _optional_positive("max_dt", value)
-        mdt = _INF if mdt is None else mdt
-        self._check_max_dt(mdt)
-        self._max_dt = mdt
-        self._compile()
+        self._publish((t[0], t[1], t[2], _checked("setpoint_weight", value)))
 
     @property
     def integrator_hold(self) -> bool:
@@ -644,7 +822,7 @@ class PID:
         hold = value if value is True or value is False else _flag("integrator_hold", value)
         if hold == self._hold:  # set every tick (e.g. "while landed"): no recompilation
             return
-        self._hold: bool = hold
+        self._hold = hold
         self._compile()
 
     # ------------------------------------------------------------------ state
@@ -668,17 +846,18 @@ class PID:
             the setpoint taken as steady), and filtering goes on from there.
         """
         rate = None if measurement_rate is None else _finite("measurement_rate", measurement_rate)
-        self._gains = self._target
-        self._tt_inv = self._tracking_inverse(self._gains)
+        self._run_gains(self._target)
         self._hold = False
         self._auto = True
-        if self._starting_output is None:
+        ff = self._settings.feedforward
+        starting_output = self._settings.starting_output
+        if starting_output is None:
             self._integral = 0.0
-            start = min(max(self._ff, self._out_min), self._out_max)
+            start = min(max(ff, self._out_min), self._out_max)
             self._seed = None
         else:
-            start = min(max(self._starting_output, self._out_min), self._out_max)
-            self._integral = min(max(start - self._ff, self._i_min), self._i_max)
+            start = min(max(starting_output, self._out_min), self._out_max)
+            self._integral = min(max(start - ff, self._i_min), self._i_max)
             self._seed = start
         self._last_output = start
         self._gap = 0.0
@@ -693,7 +872,7 @@ class PID:
         self._alpha_dt = -1.0
         self._alpha = 1.0
         self._last_time = None
-        self._ff_used = self._ff
+        self._ff_used = ff
         self._sat = 0
         self.fault_count = 0
         self.stall_count = 0
@@ -778,7 +957,7 @@ class PID:
         if type(value) is float and value - value == 0.0:  # the common case, every tick
             self._setpoint = value
         else:
-            self._setpoint = _finite("setpoint", value)
+            self._setpoint = _checked("setpoint", value)
 
     def set_auto_mode(self, enabled: bool, last_output: float | None = None) -> None:
         """Switch between automatic and manual mode without a bump.
@@ -836,7 +1015,7 @@ class PID:
         else:
             p, d = self._last_terms()
             self._integral = self._reseed(out, p + d + self._ff_used)
-        if not self._rate:
+        if self._settings.output_rate_limit is None:
             self._last_output = out  # (with a slew limit the command moves from where it is)
         self._end_track()
         self._auto = True
@@ -921,7 +1100,7 @@ class PID:
         if y is None:
             return 0.0, d
         sp = self._prev_sp
-        emap = self._error_map
+        emap = self._settings.error_map
         e = sp - y if b == 1.0 else b * sp - y
         if emap is not None:
             try:
@@ -993,8 +1172,10 @@ class PID:
         feedforward: float | None,
     ) -> float:
         # dt > max_dt: the slew limiter allows at most max_dt's worth of change
+        max_dt = self._settings.max_dt
+        assert max_dt is not None  # (the law calls this only with a max_dt)
         out, ok = self._without_history(
-            setpoint, measurement, self._max_dt, measurement_rate, feedforward
+            setpoint, measurement, max_dt, measurement_rate, feedforward
         )
         if ok:
             self.stall_count += 1
@@ -1044,7 +1225,7 @@ class PID:
             integral = self._integral
             sp = self._prev_sp
             ds = self._d_state
-            emap = self._error_map
+            emap = self._settings.error_map
             e0 = b0 * sp - y
             e1 = b1 * sp - y
             try:
@@ -1065,9 +1246,14 @@ class PID:
                 seeded = integral + (kp0 * e0 - kp1 * e1 + (kd0 - kd1) * ds)
             if seeded - seeded == 0.0:  # else a term overflowed: no seed, the retune takes the step
                 self._integral = min(max(seeded, self._i_min), self._i_max)
-        self._gains = new
-        self._tt_inv = self._tracking_inverse(new)
+        self._run_gains(new)
         self._compile()
+
+    def _run_gains(self, gains: tuple[float, float, float, float]) -> None:
+        # the law runs with ``gains`` (published, so checked) from its next compilation on
+        self._gains = gains
+        kp, ki, kd, b = gains
+        self._settings = self._settings.trusted(kp=kp, ki=ki, kd=kd, setpoint_weight=b)
 
     def __call__(
         self,
@@ -1222,9 +1408,9 @@ class PID:
         if prev is not None:
             if rate is None:
                 diffs.append((measurement - prev, FAULT_STEP))
-            if self._d_on_error:
+            if self._settings.derivative_on == "error":
                 diffs.append((setpoint - self._prev_sp, FAULT_STEP))
-        emap = self._error_map
+        emap = self._settings.error_map
         if emap is None:
             for x, reason in diffs:
                 if x - x:
@@ -1302,34 +1488,15 @@ class PID:
         return out
 
     def __repr__(self) -> str:
-        kp, ki, kd, b = self._target
-        parts = [f"kp={kp!r}", f"ki={ki!r}", f"kd={kd!r}"]
-        defaults = {
-            "output_limits": ((None, None), self.output_limits),
-            "anti_windup": ("clamp", ANTI_WINDUP_STRATEGIES[self._aw]),
-            "integral_limits": ((None, None), self.integral_limits),
-            "tracking_time": (None, self._tt_user),
-            "derivative_on": ("measurement", _DERIVATIVE_ON[self._d_on_error]),
-            "derivative_cutoff_hz": (None, self._cutoff_hz),
-            "setpoint_weight": (1.0, b),
-            "setpoint": (0.0, self._setpoint),
-            "output_rate_limit": (None, self.output_rate_limit),
-            "feedforward": (0.0, self._ff),
-            "error_map": (None, self._error_map),
-            "dt_policy": ("measured", DT_POLICIES[self._dt_policy]),
-            "nominal_dt": (None, self._nominal_dt),
-            "dt_limits": (
-                None,
-                None if self._dt_max == _INF else (self._dt_min, self._dt_max),
-            ),
-            "max_dt": (None, None if self._max_dt == _INF else self._max_dt),
-            "starting_output": (None, self._starting_output),
-            "clock": (time.monotonic, self._clock),
-        }
-        for name, (default, value) in defaults.items():
-            if value != default:
-                shown = getattr(value, "__name__", None) if callable(value) else None
-                parts.append(f"{name}={shown if shown else repr(value)}")
+        # the options that differ from their defaults (kp, ki and kd always), from the record
+        current = self._current()
+        parts = []
+        for f in dataclasses.fields(current):
+            value = getattr(current, f.name)
+            if f.kw_only and value == f.default:
+                continue
+            shown = getattr(value, "__name__", None) if callable(value) else None
+            parts.append(f"{f.name}={shown if shown else repr(value)}")
         return f"{type(self).__name__}({', '.join(parts)})"
 
 

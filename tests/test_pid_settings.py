@@ -72,7 +72,7 @@ FIXED = [n for n in SHOWN if not _FIELDS[n].metadata["settable"]]
 
 def law_of(pid: PID) -> tuple[frozenset[str], dict[str, Any]]:
     # what the law is specialised for and what it reads
-    return pid._features(), pid._settings.law_settings()
+    return pid._features(), pid._law_settings()
 
 
 def test_every_option_has_an_example() -> None:
@@ -209,3 +209,21 @@ def test_the_live_setters_use_the_record_rules() -> None:
         with pytest.raises(ValueError) as built:
             PID(**{**BASE, name: math.inf})
         assert str(assigned.value) == str(built.value), name
+
+
+def test_new_gains_never_replace_the_record() -> None:
+    # Only a setter replaces the record: gains published from one thread (picked up by the
+    # update law) and a setting changed from another cannot undo each other.
+    pid = PID(1.0, 1.0, output_limits=(-1.0, 1.0))
+    pid.update(0.5, 0.0, 0.01)
+    record = pid._settings
+    pid.tunings = (2.0, 0.5, 0.1)
+    pid.setpoint_weight = 0.5
+    pid.update(0.5, 0.0, 0.01)
+    assert pid._settings is record
+    assert pid._gains == (2.0, 0.5, 0.1, 0.5) and "weight" in pid._features()
+    pid.output_limits = (-2.0, 2.0)
+    assert pid._gains == (2.0, 0.5, 0.1, 0.5) and pid._law_settings()["kp"] == 2.0
+    assert repr(pid) == (
+        "PID(kp=2.0, ki=0.5, kd=0.1, output_limits=(-2.0, 2.0), setpoint_weight=0.5)"
+    )

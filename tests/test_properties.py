@@ -238,7 +238,7 @@ def test_every_specialised_law_agrees_with_the_general_law(call: bool) -> None:
             # (the feature set changes on the way: the seed is used up, a stall holds)
             now = slow._features()
             general = reference(now)
-            slow._cfg = (now, *(slow._settings.law_settings()[f] for f in CFG_FIELDS))
+            slow._cfg = (now, *(slow._law_settings()[f] for f in CFG_FIELDS))
             if call:
                 fast.setpoint = slow.setpoint = sp
                 u = fast(y, dt, rate)
@@ -280,7 +280,7 @@ def test_the_general_law_reads_every_setting_and_retunes_like_the_specialised_on
             pid.tunings = (2.0, 1.0, 0.0)
             twin.retune(2.0, 1.0, 0.0)
         else:
-            pid._cfg = (pid._features(), *(pid._settings.law_settings()[f] for f in CFG_FIELDS))
+            pid._cfg = (pid._features(), *(pid._law_settings()[f] for f in CFG_FIELDS))
         # (after a retune the general law finds no settings: it re-seeds and runs the new law)
         u = general.update(pid, sp, y, dt, rate)
         assert u == pytest.approx(twin.update(sp, y, dt, rate), rel=1e-12, abs=1e-12)

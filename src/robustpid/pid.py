@@ -11,6 +11,7 @@ import copy
 import dataclasses
 import inspect
 import math
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import KW_ONLY, dataclass, field
@@ -95,6 +96,9 @@ def _shown_limits(lo: float, hi: float) -> str:
     return repr((None if lo == -_INF else lo, None if hi == _INF else hi))
 
 
+_Gains = tuple[float, float, float, float]  # (kp, ki, kd, setpoint_weight)
+
+
 def _clock_rule(name: str, value: object) -> Callable[[], float]:
     if not callable(value):
         raise TypeError(f"{name} must be callable, got {value!r}")
@@ -137,9 +141,10 @@ def _rule(
     # A field's metadata: ``check(name, value)`` returns the value checked (and converted: an
     # int to a float, an infinite limit to None) or raises; ``doc`` is the docstring of the PID
     # attribute that shows it; ``settable``: that attribute may be assigned (else the option is
-    # fixed at construction); ``live``: written at run time through a property of its own (the
-    # gains, published to the law from any thread, and the setpoint, set every tick), so that
-    # the record holds the gains the law runs with and the setpoint given at construction.
+    # fixed at construction); ``live``: written at run time through a property of its own, to
+    # a slot of the controller (the gains, published to the law from any thread, and the
+    # setpoint, set every tick): the record keeps the value given at construction, and
+    # ``PID._current()`` is the record with the live values.
     return {"check": check, "doc": doc, "settable": settable, "live": live}
 
 
@@ -154,7 +159,10 @@ class _Settings:
     defaults, each option is a ``PID`` attribute (:class:`_Setting`), and :meth:`features` and
     :meth:`law_settings` are what the law is specialised for and what it reads
     (:mod:`robustpid._law`). The law never reads the record: it reads the constants that
-    :meth:`law_settings` gives, bound when it is installed.
+    :meth:`law_settings` gives, bound when it is installed. Only :meth:`PID._configure` (and
+    construction) replaces a controller's record; a retune (new gains) never does, so that a
+    setting changed from one thread and gains published from another cannot undo each other.
+
     """
 
     kp: float = field(metadata=_rule(_gain, live=True))
@@ -302,6 +310,10 @@ class _Settings:
                 "beyond a limit"
             )
 
+    def gains(self) -> _Gains:
+        """``(kp, ki, kd, setpoint_weight)``."""
+        return (self.kp, self.ki, self.kd, self.setpoint_weight)
+
     def trusted(self, **changes: Any) -> _Settings:
         """A copy with ``changes``, not checked: for values checked already (published gains)."""
         new = copy.copy(self)
@@ -309,12 +321,20 @@ class _Settings:
             object.__setattr__(new, name, value)
         return new
 
-    def features(self) -> frozenset[str]:
-        """The features of :mod:`robustpid._law` these settings use (the modes aside)."""
+    def features(self, gains: _Gains | None = None) -> frozenset[str]:
+        """The features of :mod:`robustpid._law` these settings use (the modes aside).
+
+        Parameters
+        ----------
+        gains : (kp, ki, kd, setpoint_weight) or None
+            The gains the law runs with (a controller's own, see :func:`_rule`'s ``live``);
+            ``None``: the record's.
+        """
+        b = self.setpoint_weight if gains is None else gains[3]
         feats: set[str] = set()
         if self.error_map is not None:
             feats.add("emap")
-        if self.setpoint_weight != 1.0:
+        if b != 1.0:
             feats.add("weight")
         if self.derivative_on == "error":
             feats.add("derr")
@@ -333,17 +353,24 @@ class _Settings:
             feats.add("ilim")
         return frozenset(feats)
 
-    def law_settings(self) -> dict[str, Any]:
-        """Every setting the law may read (:data:`robustpid._law.CFG_FIELDS`), by name."""
+    def law_settings(self, gains: _Gains | None = None) -> dict[str, Any]:
+        """Every setting the law may read (:data:`robustpid._law.CFG_FIELDS`), by name.
+
+        Parameters
+        ----------
+        gains : (kp, ki, kd, setpoint_weight) or None
+            As for :meth:`features`.
+        """
+        kp, ki, kd, b = self.gains() if gains is None else gains
         lo, hi = _bounds(self.output_limits)
         i_min, i_max = _bounds(self.integral_limits)
         dt_min, dt_max = (0.0, _INF) if self.dt_limits is None else self.dt_limits
         cutoff = self.derivative_cutoff_hz
         return {
-            "kp": self.kp,
-            "ki": self.ki,
-            "kd": self.kd,
-            "b": self.setpoint_weight,
+            "kp": kp,
+            "ki": ki,
+            "kd": kd,
+            "b": b,
             "emap": self.error_map,
             "omega": 0.0 if cutoff is None else _TWO_PI * cutoff,
             "lo": lo,
@@ -356,12 +383,17 @@ class _Settings:
             "nominal_dt": self.nominal_dt,
             "dt_min": dt_min,
             "dt_max": dt_max,
-            "tt_inv": self.tracking_inverse(),
+            "tt_inv": self.tracking_inverse(kp, ki, kd),
         }
 
-    def tracking_inverse(self) -> float:
-        """``1 / Tt`` of back-calculation [1/s] (0 without an integral)."""
-        kp, ki, kd = self.kp, self.ki, self.kd
+    def tracking_inverse(self, kp: float, ki: float, kd: float) -> float:
+        """``1 / Tt`` of back-calculation [1/s] with these gains (0 without an integral).
+
+        Parameters
+        ----------
+        kp, ki, kd : float
+            The gains.
+        """
         if ki == 0.0:
             return 0.0
         if self.tracking_time is not None:
@@ -375,6 +407,7 @@ class _Settings:
         return 1.0 / (tt if tt > _MIN_TRACKING_TIME else _MIN_TRACKING_TIME)
 
 
+_CONFIGURING = threading.RLock()  # held by PID._configure
 _AW_FEATURES = {"clamp": "clamp", "conditional": "cond", "back_calculation": "back"}
 _FIELDS = {f.name: f for f in dataclasses.fields(_Settings)}
 
@@ -675,7 +708,12 @@ class PID:
 
     def _configure(self, **changes: Any) -> None:
         # The setters' one path: the record with ``changes`` is checked whole (a refused change
-        # changes nothing), then the state is fitted to it and the law re-specialised.
+        # changes nothing), then the state is fitted to it and the law re-specialised. (Setters
+        # called from two threads at once each keep their change: one lock serialises them.)
+        with _CONFIGURING:
+            self._reconfigure(changes)
+
+    def _reconfigure(self, changes: dict[str, Any]) -> None:
         self._apply(dataclasses.replace(self._settings, **changes))
         if "output_limits" in changes:
             lo, hi = self._out_min, self._out_max
@@ -700,7 +738,7 @@ class PID:
 
     def _features(self) -> frozenset[str]:
         # the options this configuration and mode use (see robustpid._law)
-        feats = self._settings.features()
+        feats = self._settings.features(self._gains)
         modes = []
         if not self._auto:
             modes.append("manual")
@@ -712,7 +750,11 @@ class PID:
 
     def _compile(self) -> None:
         # run the update law compiled for this configuration and mode (robustpid._law)
-        install(self, self._features(), self._settings.law_settings())
+        install(self, self._features(), self._law_settings())
+
+    def _law_settings(self) -> dict[str, Any]:
+        # every setting the law may read (robustpid._law.CFG_FIELDS), by name
+        return self._settings.law_settings(self._gains)
 
     # ------------------------------------------------------------------ configuration
 
@@ -846,7 +888,7 @@ class PID:
             the setpoint taken as steady), and filtering goes on from there.
         """
         rate = None if measurement_rate is None else _finite("measurement_rate", measurement_rate)
-        self._run_gains(self._target)
+        self._gains = self._target
         self._hold = False
         self._auto = True
         ff = self._settings.feedforward
@@ -1246,14 +1288,8 @@ class PID:
                 seeded = integral + (kp0 * e0 - kp1 * e1 + (kd0 - kd1) * ds)
             if seeded - seeded == 0.0:  # else a term overflowed: no seed, the retune takes the step
                 self._integral = min(max(seeded, self._i_min), self._i_max)
-        self._run_gains(new)
+        self._gains = new
         self._compile()
-
-    def _run_gains(self, gains: tuple[float, float, float, float]) -> None:
-        # the law runs with ``gains`` (published, so checked) from its next compilation on
-        self._gains = gains
-        kp, ki, kd, b = gains
-        self._settings = self._settings.trusted(kp=kp, ki=ki, kd=kd, setpoint_weight=b)
 
     def __call__(
         self,

@@ -23,6 +23,11 @@ in a condition (an ``if``, a conditional expression, an ``except`` clause's type
 ``FILTER`` the raw derivative is the derivative state, so ``raw`` is renamed ``ds`` (and the
 copy ``ds = ds`` dropped); the settings a law reads are unpacked from ``self._cfg`` in the order
 of :data:`CFG_FIELDS`, and a specialised law unpacks only the ones it reads.
+
+The feature a flag stands for is its name in lower case (``SLEW``: ``"slew"``). Which features
+a controller uses, and the values of the settings its law reads, come from its settings record
+(``robustpid.pid._Settings.features`` and ``law_settings``) and its modes (``MANUAL``,
+``HOLD``, ``SEED``); :func:`install` binds them.
 """
 
 from __future__ import annotations

@@ -3,6 +3,11 @@
 The control law is pure: time enters as ``dt`` (seconds); the one convenience, ``dt=None``, reads
 an injectable monotonic clock. ``update`` allocates no container and calls no builtin on its
 common path, so one update costs a few hundred nanoseconds on CPython.
+
+The module reads as behaviour: the settings (one frozen record, :class:`_Settings`, the source
+of every option's default, rule, attribute and ``repr``, and of what the law is specialised
+for), the state, and the modes. The update law itself, and its specialisation per feature set,
+is :mod:`robustpid._law`.
 """
 
 from __future__ import annotations

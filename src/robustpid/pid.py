@@ -19,7 +19,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import KW_ONLY, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any, Concatenate, Generic, NamedTuple, ParamSpec, TypeVar, overload
 
 from robustpid import _validate
@@ -153,7 +153,7 @@ def _rule(
     return {"check": check, "doc": doc, "settable": settable, "live": live}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class _Settings:
     """Every option of a :class:`PID`, checked: the one source of their defaults and rules.
 
@@ -170,10 +170,10 @@ class _Settings:
 
     """
 
-    kp: float = field(metadata=_rule(_gain, live=True))
-    ki: float = field(default=0.0, metadata=_rule(_gain, live=True))
-    kd: float = field(default=0.0, metadata=_rule(_gain, live=True))
-    _: KW_ONLY
+    # (the gains may be given by position, every other option by keyword only)
+    kp: float = field(kw_only=False, metadata=_rule(_gain, live=True))
+    ki: float = field(default=0.0, kw_only=False, metadata=_rule(_gain, live=True))
+    kd: float = field(default=0.0, kw_only=False, metadata=_rule(_gain, live=True))
     setpoint: float = field(default=0.0, metadata=_rule(_finite, live=True))
     output_limits: tuple[float | None, float | None] = field(
         default=(None, None),

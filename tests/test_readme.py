@@ -122,7 +122,7 @@ def _dotted_mentions() -> list[str]:
 def test_readme_mentions_dotted_names_and_imports() -> None:
     found = _dotted_mentions()
     assert "robustpid.sim.simulate" in found  # the parser sees the imports
-    assert "robustpid.vehicles.quaternion_from_xyzw" in found  # also a parenthesised list
+    assert "robustpid.controllers.quaternion_from_xyzw" in found  # also a parenthesised list
     pytest.importorskip("numpy")
     for dotted in found:
         _resolve(dotted)

@@ -70,9 +70,6 @@ nitpick_ignore_regex = [
     (r"py:.*", r"(Callable|Sequence|Iterable|Iterator|Mapping|Any|Literal|TypeAlias|NDArray)"),
     (r"py:.*", r"(ArgumentParser|Namespace|Enum|IntEnum|Event|Thread|FrameType|TextIO|Path)"),
     (r"py:.*", r"(pathlib|io|os)\..*"),
-    # private names (a leading underscore) are not in the API reference by design; a signature
-    # that mentions one (a private base class, an internal record) cannot link to it
-    (r"py:.*", r"(.*\.)?_[A-Za-z]\w*(\..*)?"),
 ]
 
 # --- HTML ---------------------------------------------------------------------------------------

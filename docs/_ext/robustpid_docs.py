@@ -367,9 +367,9 @@ def resolve_reference(
 def _exists(target: str, modname: str, cls: str) -> bool:
     """Whether ``target`` names something, seen from module ``modname`` and class ``cls``.
 
-    Module constants outside ``__all__``, undocumented attributes, builtins, the standard library
-    and type aliases have no API entry; a reference to one is shown unlinked. A name that does
-    not exist at all stays a warning.
+    Module constants outside ``__all__``, private names, undocumented attributes, builtins, the
+    standard library and type aliases have no API entry; a reference to one is shown unlinked. A
+    name that does not exist at all stays a warning.
     """
     candidates = [target, f"builtins.{target}"]
     if modname:

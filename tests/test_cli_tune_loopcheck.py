@@ -292,7 +292,7 @@ def test_the_parser_knows_the_library_s_choices() -> None:
     assert tune_command._PLANTS == plants.PLANTS
     assert tune_command._METHODS == plants.METHODS
     dc_loops = plants.LOOPS["dc_motor"]
-    assert dc_loops == tune_command._DC_LOOPS
+    assert dc_loops == tune_command._LOOPS
     assert tune_command._RULES == rules.ULTIMATE_RULES
     assert tune_command._RELAY_RULE == plants.RELAY_RULE
     assert tune_command._MAX_SEED == plants.MAX_SEED

@@ -34,9 +34,15 @@ from robustpid._cliargs import (
     output_dir,
     output_file,
 )
+from robustpid.bench import TARGETS
+from robustpid.sim.rigs import RIGS
 
 __all__ = ["build_parser", "main"]
 
+#: ``sim --scenario``: the scenarios of every rig (today the quadrotor's).
+SCENARIOS: tuple[str, ...] = tuple(
+    dict.fromkeys(name for rig in RIGS.values() for name in rig.scenarios)
+)
 #: ``sim --seconds`` at least: a few ticks of the slowest default loop (the quadrotor's position
 #: loop at 50 Hz), so that the metrics describe a closed loop.
 SIM_MIN_SECONDS = 0.1
@@ -81,8 +87,11 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         raise UsageError(f"unknown plant {args.plant!r}; choose from {', '.join(PLANTS)}")
     seconds = args.seconds
     if args.scenario is not None:
-        if args.plant != "quadrotor":
-            raise UsageError(f"--scenario applies to the quadrotor only, not to {args.plant}")
+        if args.scenario not in RIGS[args.plant].scenarios:
+            with_scenarios = " and the ".join(n for n, rig in RIGS.items() if rig.scenarios)
+            raise UsageError(
+                f"--scenario applies to the {with_scenarios} only, not to {args.plant}"
+            )
         from robustpid.sim.vehicle_setups import quadrotor_scenario
 
         sim, x0, scenario_s = quadrotor_scenario(args.scenario, args.seed)
@@ -347,7 +356,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument(
         "--scenario",
-        choices=["steps", "square", "tilt-recovery"],
+        choices=SCENARIOS,
         default=None,
         help="a quadrotor demonstration: 1 m steps, a square path in a gust, a 30 degree tilt",
     )
@@ -389,8 +398,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "target",
         nargs="?",
-        default="pendulum",
-        choices=["pendulum", "altitude", "quadrotor"],
+        default=TARGETS[0],
+        choices=TARGETS,
         help="which benchmark",
     )
     bench.add_argument(

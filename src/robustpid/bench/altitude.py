@@ -24,31 +24,29 @@ import numpy as np
 from robustpid._files import atomic_path
 from robustpid.bench.metrics import stabilization_times
 from robustpid.pid import ANTI_WINDUP_STRATEGIES, PID
-from robustpid.plants import Altitude, AltitudeParams
 from robustpid.plotting import pyplot
-from robustpid.sim import Actuator, PIDLoop, SimResult, Simulator
+from robustpid.sim import PIDLoop, SimResult
+from robustpid.sim.rigs import ALTITUDE
 from robustpid.sim.setups import steps
 
 __all__ = ["derivative_kick", "format_altitude", "run_altitude_bench", "windup_climb"]
 
-P = AltitudeParams()
+#: The rig: a Crazyflie 2.x's vertical axis, its motors and its 100 Hz loop.
+RIG = ALTITUDE
+P = RIG.params
 
 
 def _gains() -> tuple[float, float, float]:
-    # robustpid.tuning's pole placement on m s^2: w = 4 rad/s, zeta = 0.8, ki = kp w / 10
-    from robustpid.tuning.rules import pole_placement_double_integrator
-
-    return pole_placement_double_integrator(P.mass, 4.0, 0.8).as_tuple()
+    # the rig's design (AltitudeRig.pid_gains): w = 4 rad/s, zeta = 0.8, ki = kp w / 10
+    return RIG.pid_gains()
 
 
 def _simulate(pid: PID, setpoint: Any, seconds: float, x0: list[float]) -> SimResult:
-    loop = PIDLoop(pid, "z", "thrust", setpoint, rate_hz=100.0, name="height")
-    sim = Simulator(
-        Altitude(P),
-        [loop],
-        physics_hz=1000.0,
-        actuators={"thrust": Actuator(limits=(0.0, P.thrust_max), lag_s=P.motor_tau)},
-    )
+    loop = RIG.loop("height")
+    ctrl = PIDLoop(pid, loop.measurement, loop.command, setpoint, rate_hz=RIG.control_hz,
+                   name=loop.name)  # fmt: skip
+    # the height is read ideally: the windup and the kick are the law's, not the sensor's
+    sim = RIG.simulator([ctrl], outputs=())
     return sim.run(seconds, x0, u0=[P.hover_thrust] if x0[0] > 0 else None)
 
 

@@ -66,15 +66,12 @@ from robustpid.bench.metrics import (
 )
 from robustpid.controllers import pendulum_cascade
 from robustpid.pid import PID
-from robustpid.plants import Pendulum
 from robustpid.plants.base import Plant
 from robustpid.sim import (
-    Actuator,
     CascadeLoop,
     Hold,
     Kick,
     PIDLoop,
-    Sensor,
     SimResult,
     Simulator,
 )
@@ -194,31 +191,29 @@ def lqr_gains(rig: Rig = RIG) -> list[float]:
 
 
 def pid_gains(rig: Rig = RIG) -> tuple[float, float, float]:
-    """The single-loop PID gains: PD poles at 15 rad/s, damping 0.7; ``ki = kp w_n / 10``.
+    """The single-loop PID gains: the rig's design, ``rig.pid_gains()``.
 
-    From :func:`robustpid.tuning.rules.pole_placement_unstable_second_order` on the linearised
-    rig ``I theta'' = m g l theta + tau``.
+    :meth:`robustpid.sim.rigs.PendulumRig.pid_gains`: PD poles at 15 rad/s, damping 0.7 on the
+    linearised rig ``I theta'' = m g l theta + tau``; ``ki = kp w_n / 10``.
     """
-    from robustpid.tuning.rules import pole_placement_unstable_second_order
-
-    p = rig.params
-    mgl = p.mass * p.gravity * p.length
-    return pole_placement_unstable_second_order(p.inertia, mgl).as_tuple()
+    return rig.pid_gains()
 
 
 def make_controller(name: str, setpoint: Callable[[float], float], rig: Rig = RIG) -> Any:
     """The controller ``name`` (one of :data:`CONTROLLERS`) following ``setpoint``."""
     kp, ki, kd = pid_gains(rig)
     lim = rig.torque_limit
+    loop = rig.loop("angle")
+    y, u = loop.measurement, loop.command
     if name == "textbook":
         pid = PID(kp, ki, kd, anti_windup="none", derivative_on="error")
-        return PIDLoop(pid, "theta", "torque", setpoint, rig.control_hz, name=name)
+        return PIDLoop(pid, y, u, setpoint, rig.control_hz, name=name)
     if name == "anti_windup":
         pid = PID(kp, ki, kd, output_limits=(-lim, lim))
-        return PIDLoop(pid, "theta", "torque", setpoint, rig.control_hz, name=name)
+        return PIDLoop(pid, y, u, setpoint, rig.control_hz, name=name)
     if name == "anti_windup_lowpass":
         pid = PID(kp, ki, kd, output_limits=(-lim, lim), derivative_cutoff_hz=20.0)
-        return PIDLoop(pid, "theta", "torque", setpoint, rig.control_hz, name=name)
+        return PIDLoop(pid, y, u, setpoint, rig.control_hz, name=name)
     if name == "cascaded":
         cascade = pendulum_cascade(
             inertia=rig.params.inertia,
@@ -226,7 +221,7 @@ def make_controller(name: str, setpoint: Callable[[float], float], rig: Rig = RI
             rate_hz=rig.control_hz,
             angle_hz=rig.control_hz,
         )
-        return CascadeLoop(cascade, ["theta", "omega"], "torque", setpoint, name=name)
+        return CascadeLoop(cascade, list(loop.outputs), u, setpoint, name=name)
     if name == "lqr":
         return LQRController(lqr_gains(rig), lim, setpoint)
     raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
@@ -249,17 +244,8 @@ def build_simulator(
         disturbances.append(
             Hold("theta", math.radians(rig.hold_deg), schedule.hold_start, rig.hold_s, "omega")
         )
-    return Simulator(
-        Pendulum(rig.params),
+    return rig.simulator(
         [make_controller(controller, sp, rig)],
-        physics_hz=rig.physics_hz,
-        actuators={
-            "torque": Actuator(limits=(-rig.torque_limit, rig.torque_limit), lag_s=rig.motor_lag_s)
-        },
-        sensors={
-            "theta": Sensor(resolution=2 * math.pi / rig.encoder_counts),
-            "omega": Sensor(noise_std=rig.gyro_noise, bias=rig.gyro_bias),
-        },
         disturbances=disturbances,
         seed=seed,
         record_hz=rig.control_hz,

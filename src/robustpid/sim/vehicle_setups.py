@@ -41,6 +41,7 @@ from robustpid.sim.parts import (
     _signal,
     steps,
 )
+from robustpid.sim.rigs import QUADROTOR
 from robustpid.vehicles.quadrotor import QuadrotorCascade
 
 __all__ = [
@@ -568,8 +569,8 @@ def _quadrotor(seed: int, setpoint: SetpointLike | None) -> tuple[Simulator, lis
     return _quadrotor_simulator(ctrl, seed, 1.0, 3.0), plant.initial_state()
 
 
-#: Names accepted by :func:`quadrotor_scenario`.
-SCENARIOS: tuple[str, ...] = ("steps", "square", "tilt-recovery")
+#: Names accepted by :func:`quadrotor_scenario` (the quadrotor rig's, :mod:`robustpid.sim.rigs`).
+SCENARIOS: tuple[str, ...] = QUADROTOR.scenarios
 
 #: The square's corners [m]: 1 m sides at 1 m height.
 SQUARE = ((0.0, 0.0, 1.0), (1.0, 0.0, 1.0), (1.0, 1.0, 1.0), (0.0, 1.0, 1.0), (0.0, 0.0, 1.0))

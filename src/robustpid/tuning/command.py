@@ -22,14 +22,18 @@ from robustpid._cliargs import (
     output_file,
     write_json,
 )
+from robustpid.sim.rigs import RIGS
 
 __all__ = ["EXIT_FAILED", "EXIT_TUNED", "register"]
 
-# the choices, as robustpid.tuning.plants has them (a test checks that they agree): this
-# module must not import it, which loads numpy
-_PLANTS = ("pendulum", "altitude", "dc_motor")
+# The plants and loops, from the rigs (robustpid.sim.rigs loads no third-party package): the
+# rigs that offer a loop, as robustpid.tuning.plants.PLANTS, and the loops of those that offer
+# more than one (--loop). The methods, rules and seed range are robustpid.tuning's, which loads
+# numpy: this module repeats them and a test checks that they agree.
+_PLANTS = tuple(name for name, rig in RIGS.items() if rig.loops)
+_MULTI_LOOP = tuple(name for name in _PLANTS if len(RIGS[name].loops) > 1)
+_LOOPS = tuple(dict.fromkeys(lp for name in _MULTI_LOOP for lp in RIGS[name].loop_names))
 _METHODS = ("model", "relay", "step", "manual")
-_DC_LOOPS = ("speed", "position")
 _RULES = ("amigo", "tyreus_luyben", "tyreus_luyben_pi", "ziegler_nichols", "ziegler_nichols_pi")
 _RELAY_RULE = "tyreus_luyben"
 _MAX_SEED = 2**32 - 1
@@ -56,12 +60,17 @@ def _steps_dir(plot: str) -> Path:
     return path.with_suffix("").with_name(path.stem + "-steps")
 
 
+def _loops_text() -> str:
+    # "the dc_motor (speed or position)": the plants with a choice of loop, and their loops
+    return " and ".join(
+        f"the {name} ({' or '.join(RIGS[name].loop_names)})" for name in _MULTI_LOOP
+    )
+
+
 def _check(args: argparse.Namespace) -> None:
     # the options that do not apply, found before any work
-    if args.loop is not None and args.plant != "dc_motor":
-        raise UsageError(
-            f"--loop is for the dc_motor (speed or position); {args.plant} has one loop"
-        )
+    if args.loop is not None and args.plant not in _MULTI_LOOP:
+        raise UsageError(f"--loop is for {_loops_text()}; {args.plant} has one loop")
     if args.rule is not None and args.method != "relay":
         raise UsageError(
             f"--rule is the relay's rule (--method relay), not for --method {args.method}"
@@ -151,11 +160,12 @@ def register(subparsers: Any) -> None:
     )
     tune.add_argument(
         "--loop",
-        choices=_DC_LOOPS,
+        choices=_LOOPS,
         default=None,
         help=(
-            "dc_motor only: the speed or the position loop (default: speed for model and step, "
-            "position for relay and manual, the only loop they can tune)"
+            f"{' and '.join(_MULTI_LOOP)} only: the {' or the '.join(_LOOPS)} loop (default: "
+            "speed for model and step, position for relay and manual, the only loop they can "
+            "tune)"
         ),
     )
     tune.add_argument(

@@ -20,6 +20,16 @@ from robustpid.pid import PID
 from robustpid.plants.base import Plant, linearize
 from robustpid.sim.core import Controller, PIDLoop, SimResult, Simulator
 from robustpid.sim.parts import Actuator, Disturbance, Sensor, StepDisturbance
+from robustpid.sim.rigs import (
+    ALTITUDE,
+    DC_MOTOR,
+    PENDULUM,
+    RIGS,
+    AltitudeRig,
+    DCMotorRig,
+    PendulumRig,
+    loop_key,
+)
 from robustpid.tuning.models import Model, PIDGains
 
 __all__ = [
@@ -502,44 +512,56 @@ def linear_model(
     return model
 
 
-def _pendulum() -> LoopSpec:
-    from robustpid.plants import Pendulum
-    from robustpid.sim.rigs import RIG  # the benchmark rig's motor and sensors
-
-    p = RIG.params
-    lag = RIG.motor_lag_s
-    limit = RIG.torque_limit
-    count = 2 * math.pi / RIG.encoder_counts
-
-    def sensors() -> dict[str, Sensor]:
-        return {
-            "theta": Sensor(resolution=count),
-            "omega": Sensor(noise_std=RIG.gyro_noise, bias=RIG.gyro_bias),
-        }
-
-    model = linear_model(Pendulum(p), [0.0, 0.0], [0.0], "torque", "theta", lag_s=lag,
-                         delay=0.5e-3)  # fmt: skip
+def _rig_loop(
+    rig: PendulumRig | AltitudeRig | DCMotorRig,
+    loop: str,
+    x0: list[float],
+    *,
+    u0: float = 0.0,
+    lag_s: float | None = None,
+    **experiment: Any,
+) -> LoopSpec:
+    # a rig's loop as an experiment sees it: the rig's plant, signals, rates, actuator and the
+    # sensors of what the loop reads, its model linearised at (x0, u0) with the actuator's lag
+    # and half a controller period of dead time (the zero-order hold); the experiment's sizes
+    # come from the caller
+    lp = rig.loop(loop)
+    model = linear_model(rig.plant(), x0, [u0], lp.command, lp.measurement, lag_s=lag_s,
+                         delay=0.5 / rig.control_hz)  # fmt: skip
     return LoopSpec(
-        name="pendulum",
-        plant=lambda: Pendulum(p),
-        measurement="theta",
-        command="torque",
-        x0=[0.0, 0.0],
-        rate_hz=RIG.control_hz,
-        physics_hz=RIG.physics_hz,
-        actuator=lambda: Actuator(limits=(-limit, limit), lag_s=lag),
-        sensors=sensors,
-        noise_std=count,
-        rate_output="omega",
+        name=loop_key(rig.name, loop),
+        plant=rig.plant,
+        measurement=lp.measurement,
+        command=lp.command,
+        x0=x0,
+        u0=u0,
+        rate_hz=rig.control_hz,
+        physics_hz=rig.physics_hz,
+        actuator=lambda: rig.actuators()[lp.command],
+        sensors=lambda: rig.sensors(lp.outputs),
+        rate_output=lp.rate_output,
+        model=model,
+        **experiment,
+    )
+
+
+def _pendulum() -> LoopSpec:
+    rig = PENDULUM
+    p = rig.params
+    return _rig_loop(
+        rig,
+        "angle",
+        [0.0, 0.0],
+        lag_s=rig.motor_lag_s,
+        noise_std=rig.encoder_resolution,
         load_channel="torque",
         load_size=0.2,
-        step_size=math.radians(RIG.setpoint_deg),
+        step_size=math.radians(rig.setpoint_deg),
         bump=0.0,
         relay_amplitude=0.0,
         safe_deviation=math.radians(30.0),
-        output_limits=(-limit, limit),
+        output_limits=(-rig.torque_limit, rig.torque_limit),
         duration=3.0,
-        model=model,
         notes=[
             f"open-loop unstable: a pole at +{math.sqrt(p.gravity / p.length):.2f} rad/s; "
             "relay and bump tests are unsafe (it falls between two relay switches)"
@@ -548,27 +570,17 @@ def _pendulum() -> LoopSpec:
 
 
 def _altitude() -> LoopSpec:
-    from robustpid.plants import Altitude
-
-    plant = Altitude()
-    p = plant.params
+    rig = ALTITUDE
+    p = rig.params
     hover = p.hover_thrust
-    model = linear_model(plant, [1.0, 0.0], [hover], "thrust", "z", lag_s=p.motor_tau,
-                         delay=0.005)  # fmt: skip
-    return LoopSpec(
-        name="altitude",
-        plant=Altitude,
-        measurement="z",
-        command="thrust",
-        x0=[1.0, 0.0],
+    return _rig_loop(
+        rig,
+        "height",
+        [1.0, 0.0],
         u0=hover,
+        lag_s=p.motor_tau,
         y0=1.0,
-        rate_hz=100.0,
-        physics_hz=1000.0,
-        actuator=lambda: Actuator(limits=(0.0, p.thrust_max), lag_s=p.motor_tau),
-        sensors=lambda: {"z": Sensor(noise_std=0.005)},
-        noise_std=0.005,
-        rate_output="vz",
+        noise_std=rig.range_noise,
         load_channel="force",
         load_size=-0.01 * hover,
         step_size=0.5,
@@ -577,76 +589,67 @@ def _altitude() -> LoopSpec:
         safe_deviation=2.0,
         output_limits=(0.0, p.thrust_max),
         duration=20.0,
-        model=model,
     )
 
 
 def _dc_motor_speed() -> LoopSpec:
-    from robustpid.plants import DCMotor
-
-    plant = DCMotor()
-    model = linear_model(plant, [0.0, 0.0], [0.0], "voltage", "speed", delay=0.5e-3)
-    counts = 48 * plant.params.gear_ratio
-    return LoopSpec(
-        name="dc_motor",
-        plant=DCMotor,
-        measurement="speed",
-        command="voltage",
-        x0=[0.0, 0.0],
-        rate_hz=1000.0,
-        physics_hz=1000.0,
-        actuator=lambda: Actuator(limits=(-12.0, 12.0)),
-        sensors=lambda: {"speed": Sensor(noise_std=0.05)},
-        noise_std=0.05,
+    rig = DC_MOTOR
+    v = rig.voltage_limit
+    return _rig_loop(
+        rig,
+        "speed",
+        [0.0, 0.0],
+        noise_std=rig.speed_noise,
         load_channel="load_torque",
         load_size=0.05,
         step_size=10.0,
         bump=3.0,
         relay_amplitude=3.0,
         safe_deviation=40.0,
-        output_limits=(-12.0, 12.0),
+        output_limits=(-v, v),
         duration=0.4,
-        model=model,
-        notes=[f"speed loop; a {counts:.0f}-count encoder's speed estimate as 0.05 rad/s noise"],
+        notes=[
+            f"speed loop; a {rig.output_counts:.0f}-count encoder's speed estimate as "
+            f"{rig.speed_noise:g} rad/s noise"
+        ],
     )
 
 
 def _dc_motor_position() -> LoopSpec:
-    from robustpid.plants import DCMotor
-
-    plant = DCMotor()
-    counts = 48 * plant.params.gear_ratio
-    model = linear_model(plant, [0.0, 0.0], [0.0], "voltage", "angle", delay=0.5e-3)
-    return LoopSpec(
-        name="dc_motor_position",
-        plant=DCMotor,
-        measurement="angle",
-        command="voltage",
-        x0=[0.0, 0.0],
-        rate_hz=1000.0,
-        physics_hz=1000.0,
-        actuator=lambda: Actuator(limits=(-12.0, 12.0)),
-        sensors=lambda: {"angle": Sensor(resolution=2 * math.pi / counts)},
-        noise_std=2 * math.pi / counts,
+    rig = DC_MOTOR
+    v = rig.voltage_limit
+    return _rig_loop(
+        rig,
+        "position",
+        [0.0, 0.0],
+        noise_std=rig.angle_resolution,
         load_channel="load_torque",
         load_size=0.05,
         step_size=0.3,
         bump=1.0,
         relay_amplitude=2.0,
         safe_deviation=1.0,
-        output_limits=(-12.0, 12.0),
-        derivative_cutoff_hz=100.0,
+        output_limits=(-v, v),
+        derivative_cutoff_hz=rig.position_cutoff_hz,
         duration=0.6,
-        model=model,
     )
 
 
-#: The named loops of :func:`plant_loop`.
+# the experiment on each loop of each rig (tests/test_rigs.py: exactly the rigs' loops)
+_EXPERIMENTS: dict[tuple[str, str], Callable[[], LoopSpec]] = {
+    (PENDULUM.name, "angle"): _pendulum,
+    (ALTITUDE.name, "height"): _altitude,
+    (DC_MOTOR.name, "speed"): _dc_motor_speed,
+    (DC_MOTOR.name, "position"): _dc_motor_position,
+}
+
+#: The named loops of :func:`plant_loop`: every loop of :data:`robustpid.sim.rigs.RIGS`, by
+#: :func:`robustpid.sim.rigs.loop_key` (the rig's name for its first loop, ``dc_motor`` and
+#: ``dc_motor_position`` for the DC motor's speed and position loops).
 LOOPS: dict[str, Callable[[], LoopSpec]] = {
-    "pendulum": _pendulum,
-    "altitude": _altitude,
-    "dc_motor": _dc_motor_speed,
-    "dc_motor_position": _dc_motor_position,
+    loop_key(name, lp.name): _EXPERIMENTS[(name, lp.name)]
+    for name, rig in RIGS.items()
+    for lp in rig.loops
 }
 
 

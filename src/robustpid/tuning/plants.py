@@ -56,6 +56,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from robustpid._validate import choice, integer
+from robustpid.sim.rigs import ALTITUDE, DC_MOTOR, PENDULUM, RIGS
 from robustpid.tuning.identify import fit_fopdt, fit_ipdt
 from robustpid.tuning.loops import LoopSpec, plant_loop, step_test
 from robustpid.tuning.manual import GuidedResult, guided_tuning
@@ -84,32 +85,23 @@ __all__ = [
     "tune_plant",
 ]
 
-PLANTS = ("pendulum", "altitude", "dc_motor")
+#: The plants tuned: the rigs of :data:`robustpid.sim.rigs.RIGS` that offer a loop.
+PLANTS: tuple[str, ...] = tuple(name for name, rig in RIGS.items() if rig.loops)
 METHODS = ("model", "relay", "step", "manual")
 #: The loops of each plant; the first is the default (see :func:`default_loop`).
-LOOPS: dict[str, tuple[str, ...]] = {
-    "pendulum": ("angle",),
-    "altitude": ("height",),
-    "dc_motor": ("speed", "position"),
-}
+LOOPS: dict[str, tuple[str, ...]] = {name: RIGS[name].loop_names for name in PLANTS}
 #: The relay's rule when none is given (see the module docstring for why not the library's).
 RELAY_RULE = "tyreus_luyben"
 #: The largest seed (numpy's seeds are any int >= 0; the CLI keeps to 32 bits).
 MAX_SEED = 2**32 - 1
 
-# what each loop regulates and drives, for the line that says what is tuned
-_SIGNALS = {
-    ("pendulum", "angle"): "angle [rad] -> torque [N m]",
-    ("altitude", "height"): "height [m] -> thrust [N], about hover",
-    ("dc_motor", "speed"): "output speed [rad/s] -> voltage [V]",
-    ("dc_motor", "position"): "output angle [rad] -> voltage [V]",
-}
 # the methods a loop cannot take, and why (checked before any experiment)
 _REFUSED = {
     ("dc_motor", "speed", "relay"): (
         "the speed loop is a lag without dead time, with no phase crossover of its own: the "
-        "relay's cycle is two samples long, set by the 1 kHz sampling, and its Ku and Pu say "
-        "nothing about the motor; use --method step or model, or --loop position"
+        f"relay's cycle is two samples long, set by the {DC_MOTOR.control_hz / 1000:g} kHz "
+        "sampling, and its Ku and Pu say nothing about the motor; use --method step or model, "
+        "or --loop position"
     ),
     ("dc_motor", "speed", "manual"): (
         "under P alone the speed loop does not overshoot until kp nears the sampling limit, so "
@@ -144,7 +136,7 @@ def describe_loop(name: str, loop: str) -> str:
     """``"output speed [rad/s] -> voltage [V]"``: what the loop regulates and drives."""
     choice("name", name, PLANTS)
     choice("loop", loop, LOOPS[name])
-    return _SIGNALS[(name, loop)]
+    return RIGS[name].loop(loop).signals
 
 
 @dataclass
@@ -328,9 +320,12 @@ def check_experiment(name: str, method: str, loop: str | None = None) -> None:
     choice("method", method, METHODS)
     loop = default_loop(name, method) if loop is None else choice("loop", loop, LOOPS[name])
     if name == "pendulum" and method != "model":
+        p = PENDULUM.params
+        pole = math.sqrt(p.gravity / p.length)  # [rad/s] the open-loop unstable pole
         why = {
             "relay": "a relay cannot hold an unstable plant: the pendulum falls between two "
-            "switches (open-loop pole at +5.7 rad/s, doubling time 0.12 s)",
+            f"switches (open-loop pole at +{pole:.1f} rad/s, doubling time "
+            f"{math.log(2) / pole:.2f} s)",
             "step": "an open-loop bump test of an unstable plant is a fall",
             "manual": "under P alone the pendulum is an undamped oscillator that the motor lag "
             "destabilises: the four-step procedure needs a P-stable plant",
@@ -342,28 +337,32 @@ def check_experiment(name: str, method: str, loop: str | None = None) -> None:
 
 
 def _pendulum(method: str) -> TuningResult:
-    from robustpid.sim.rigs import RIG
-
     assert method == "model"
     spec = plant_loop("pendulum")
-    p = RIG.params
-    gains = pole_placement_unstable_second_order(p.inertia, p.mass * p.gravity * p.length)
+    rig = PENDULUM
+    d = rig.design  # the rig's design, as its benchmark applies it (PendulumRig.pid_gains)
+    gains = pole_placement_unstable_second_order(
+        rig.params.inertia, rig.stiffness, d.wn, d.zeta, d.integral_factor
+    )
     return TuningResult(
         "pendulum", "model", "angle", gains, _report(spec, gains),
-        {"rule": "pole placement, PD poles at 15 rad/s, zeta 0.7, ki = kp wn / 10"},
+        {"rule": f"pole placement, PD poles at {d.wn:g} rad/s, zeta {d.zeta:g}, "
+                 f"ki = kp wn / {d.integral_factor:g}"},
     )  # fmt: skip
 
 
 def _altitude(method: str, seed: int, rule: str) -> TuningResult:
-    from robustpid.plants import Altitude
-
     spec = plant_loop("altitude")
-    p = Altitude().params
+    p = ALTITUDE.params
+    d = ALTITUDE.design  # the rig's design, as its benchmark applies it (AltitudeRig.pid_gains)
     details: dict[str, Any] = {}
     guided = None
     if method == "model":
-        gains = pole_placement_double_integrator(p.mass, 4.0, 0.8, drag=0.0)
-        details["rule"] = "pole placement on m s^2, 4 rad/s, zeta 0.8, ki = kp wn / 10"
+        gains = pole_placement_double_integrator(p.mass, d.wn, d.zeta, d.integral_factor)
+        details["rule"] = (
+            f"pole placement on m s^2, {d.wn:g} rad/s, zeta {d.zeta:g}, "
+            f"ki = kp wn / {d.integral_factor:g}"
+        )
     elif method == "step":
         speed = LoopSpec(**{**spec.__dict__, "measurement": "vz", "y0": 0.0, "sensors": None})
         data = step_test(speed, duration=15.0, seed=seed)
@@ -371,12 +370,15 @@ def _altitude(method: str, seed: int, rule: str) -> TuningResult:
         m = fit.model
         assert isinstance(m, FOPDT)
         mass, drag = m.time_constant / m.gain, 1.0 / m.gain
-        gains = pole_placement_double_integrator(mass, 4.0, 0.8, drag=0.0)
+        gains = pole_placement_double_integrator(mass, d.wn, d.zeta, d.integral_factor)
         details.update(
             fopdt_vz={"K": m.gain, "T_s": m.time_constant, "L_s": m.delay},
             identified_mass_kg=mass,
             identified_drag_kg_s=drag,
-            rule="FOPDT of the vertical speed -> m = T/K; pole placement 4 rad/s, zeta 0.8",
+            rule=(
+                f"FOPDT of the vertical speed -> m = T/K; pole placement {d.wn:g} rad/s, "
+                f"zeta {d.zeta:g}"
+            ),
         )
     elif method == "relay":
         ex = relay_experiment(spec, max_time=60.0, seed=seed, tolerance=0.05)

@@ -372,9 +372,11 @@ class PendulumRig(SimulatedRig):
     def setup_gains(self) -> tuple[float, float, float]:
         """The default simulation's angle PID (``robustpid sim pendulum``): ``(kp, ki, kd)``.
 
-        The PD part of :meth:`pid_gains`, with the smaller integral :attr:`setup_ki` (an
-        integral time of about 2.3 s instead of 0.67 s): the default loop's pushes and 5 degree
-        steps are judged on its overshoot, which the benchmark's faster integral raises.
+        The PD part of :meth:`pid_gains` with the smaller integral :attr:`setup_ki` (an
+        integral time of 2.3 s instead of 0.67 s). The default loop is a short demonstration of
+        steps and pushes, where the slower integral overshoots less: 0.8 instead of 1.2 degrees
+        after its 5 degree step (seed 0); the benchmark keeps its own design, which its table
+        and ``tune pendulum`` report.
         """
         return self._pd(self.setup_ki)
 
@@ -399,7 +401,7 @@ class AltitudeRig(SimulatedRig):
     )
     #: The height PID's design on ``m s^2``: PD poles at 4 rad/s, damping 0.8.
     design: ClassVar[PolePlacement] = PolePlacement(wn=4.0, zeta=0.8)
-    #: The default simulation's (and the demo's) integral gain [N/(m s)] (see :meth:`setup_gains`).
+    #: The default simulation's integral gain [N/(m s)] (see :meth:`setup_gains`).
     setup_ki: ClassVar[float] = 0.08
 
     params: AltitudeParams = field(default_factory=AltitudeParams)
@@ -437,11 +439,13 @@ class AltitudeRig(SimulatedRig):
         return self._pd(None)
 
     def setup_gains(self) -> tuple[float, float, float]:
-        """The default simulation's and the demo's height PID: ``(kp, ki, kd)``.
+        """The default simulation's height PID (the demo's numbers): ``(kp, ki, kd)``.
 
         The PD part of :meth:`pid_gains` with the smaller integral :attr:`setup_ki` (an integral
-        time of about 5 s instead of 2.5 s): with hover thrust as feed-forward the integral only
-        trims, and the demo shows windup on a vehicle held on the ground for seconds.
+        time of 5.4 s instead of 2.5 s): with hover thrust as feed-forward the integral only
+        trims, and the slower one overshoots less (the default loop's take-off to 1 m: 6.7
+        instead of 13 cm; its 0.5 m step: 6.1 instead of 8.3 cm). The benchmark and
+        ``tune altitude`` keep the design's ``ki = kp wn / 10``.
         """
         return self._pd(self.setup_ki)
 

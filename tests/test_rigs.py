@@ -303,7 +303,7 @@ def test_the_benchmarks_read_the_rig(monkeypatch: pytest.MonkeyPatch) -> None:
     for name in pendulum.CONTROLLERS:
         sim = pendulum.build_simulator(name, sched, seed=0, rig=OTHER_PENDULUM)
         _check_hardware(sim, OTHER_PENDULUM, PENDULUM.loop("angle").outputs)
-        if name not in ("cascaded", "lqr"):  # the LQR ticks at the default rig's rate
+        if name != "cascaded":  # the cascade's rates are its levels'
             assert sim.controllers[0].rate_hz == OTHER_PENDULUM.control_hz
     ctrl = pendulum.make_controller("anti_windup", lambda t: 0.0, OTHER_PENDULUM)
     assert ctrl.pid.tunings == OTHER_PENDULUM.pid_gains() == pendulum.pid_gains(OTHER_PENDULUM)

@@ -35,10 +35,13 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("controllers", ("robustpid.controllers", "robustpid.vehicles")),
     ("sim", ("robustpid.sim",)),
     ("tuning", ("robustpid.tuning",)),
+    ("analysis", ("robustpid.analysis",)),
     ("runtime", ("robustpid.realtime",)),
     ("bench", ("robustpid.bench", "robustpid.demo")),
 ]
 ORDER = ["core", "plants", "controllers", "sim", "plots", "tuning", "runtime", "bench", "cli"]
+# the response analysis (numpy) sits below the simulator, which scores its runs with it
+ORDER.insert(ORDER.index("sim"), "analysis")
 
 
 def _module(path: Path) -> str:

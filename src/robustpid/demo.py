@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 from robustpid import _validate
+from robustpid.analysis.samples import overshoot, settling_time
 from robustpid.filters import LowPass
 from robustpid.pid import PID
 from robustpid.plants.altitude import Altitude, AltitudeParams
@@ -106,14 +107,10 @@ def simulate_altitude(
 def _summarise(
     name: str, ts: list[float], zs: list[float], us: list[float], sp: float, held: float
 ) -> DemoResult:
-    after = [(t, z) for t, z in zip(ts, zs, strict=True) if t >= held]
-    overshoot = max(0.0, max(z - sp for _, z in after))
-    settle = math.inf
-    for i in range(len(after)):
-        if all(abs(z - sp) < 0.05 for _, z in after[i:]):
-            settle = after[i][0] - held
-            break
-    return DemoResult(name, overshoot, settle, max(us), abs(zs[-1] - sp))
+    # from the release: the height past the setpoint, and until |z - sp| stays below 5 cm
+    over = overshoot(ts, zs, sp, initial=0.0, start=held)
+    settle = settling_time(ts, zs, band=0.05, target=sp, start=held, inclusive=False)
+    return DemoResult(name, over, settle, max(us), abs(zs[-1] - sp))
 
 
 def demo_controllers(params: AltitudeParams | None = None) -> dict[str, PID]:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from robustpid._files import atomic_path
-from robustpid.bench.metrics import stabilization_times
+from robustpid.analysis.samples import overshoot, settling_after_events
 from robustpid.pid import ANTI_WINDUP_STRATEGIES, PID
 from robustpid.plants import Altitude, AltitudeParams
 from robustpid.plotting import pyplot
@@ -66,9 +66,9 @@ def windup_climb(
     if len(reached) == 0:
         return {"overshoot_m": 0.0, "recovery_s": math.inf, "reach_s": math.inf}, res
     t0 = t[reached[0]]
-    (recovery,) = stabilization_times(t, z - target, [t0], band=0.1, hold=1.0)
+    (recovery,) = settling_after_events(t, z - target, [t0], band=0.1, hold=1.0)
     return {
-        "overshoot_m": float(max(0.0, z.max() - target)),
+        "overshoot_m": overshoot(t, z, target, initial=0.0),
         "recovery_s": float(recovery),
         "reach_s": float(t0),
     }, res

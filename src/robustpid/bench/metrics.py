@@ -1,6 +1,7 @@
-"""Control-quality metrics of the benchmark, each defined precisely (docstrings) and once (here).
+"""Control-quality metrics of the benchmark, with the benchmark's bands and windows.
 
-All work on numpy arrays sampled uniformly at ``dt`` [s]; angles in radians in, degrees out.
+Each is a call into :mod:`robustpid.analysis`, where the definitions live; angles in radians
+in, degrees out.
 """
 
 from __future__ import annotations
@@ -10,6 +11,9 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+
+from robustpid.analysis.response import oscillation_count, overshoot_after_events
+from robustpid.analysis.samples import settling_after_events
 
 __all__ = [
     "bootstrap_median",
@@ -34,35 +38,29 @@ def stabilization_times(
     For each event time (a push or a setpoint step), the stabilization time is the delay from the
     event to the start of the first stretch of at least ``hold`` [s] during which
     ``|error| <= band``, the stretch ending before the next event, the next of ``cuts`` (e.g. an
-    obstacle taking hold) or ``end``. ``inf`` when there is no such stretch.
+    obstacle taking hold) or ``end`` (the sample at that time included). ``inf`` when there is
+    no such stretch. :func:`robustpid.analysis.settling_after_events` with the events sorted.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times [s].
+    error : numpy.ndarray
+        Setpoint minus measurement [rad].
+    events : sequence of float
+        Event times [s], in any order (the result follows their sorted order).
+    band : float
+        Half-width of the band [rad].
+    hold : float
+        How long the error must stay inside [s].
+    end : float or None
+        No stretch runs past this time [s]; ``None``: the end of the trace.
+    cuts : sequence of float
+        Times [s] at which an event's stretch ends early.
     """
-    t_end = float(t[-1]) if end is None else end
-    ev = sorted(events)
-    out = []
-    inside = np.abs(error) <= band
-    for k, e in enumerate(ev):
-        nxt = _segment_end(ev, k, cuts, t_end)
-        sel = (t >= e) & (t <= nxt)
-        ts, ins = t[sel], inside[sel]
-        found = math.inf
-        start = None
-        for ti, ok in zip(ts, ins, strict=True):
-            if ok:
-                if start is None:
-                    start = ti
-                if ti - start >= hold - 1e-9:
-                    found = start - e
-                    break
-            else:
-                start = None
-        out.append(float(found))
-    return out
-
-
-def _segment_end(events: Sequence[float], k: int, cuts: Sequence[float], end: float) -> float:
-    nxt = events[k + 1] if k + 1 < len(events) else end
-    later = [c for c in cuts if c > events[k]]
-    return min(nxt, *later) if later else nxt
+    return settling_after_events(
+        t, error, sorted(events), band=band, hold=hold, end=end, cuts=cuts, include_end=True
+    )
 
 
 def max_overshoot_deg(
@@ -74,24 +72,25 @@ def max_overshoot_deg(
     next event (the step itself, or the deflection a push causes); once the angle has come back
     through the setpoint after it, the largest deviation on the other side is that event's
     overshoot. Zero for an event whose response never crosses back. A segment also ends at the
-    next of ``cuts``.
+    next of ``cuts``; the last ends before the last sample.
+    :func:`robustpid.analysis.overshoot_after_events` with the events sorted.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times [s].
+    error : numpy.ndarray
+        Setpoint minus measurement [rad].
+    events : sequence of float
+        Event times [s], in any order.
+    cuts : sequence of float
+        Times [s] at which an event's segment ends early.
     """
-    ev = sorted(events)
     worst = 0.0
-    for k, e in enumerate(ev):
-        nxt = _segment_end(ev, k, cuts, float(t[-1]))
-        seg = error[(t >= e) & (t < nxt)]
-        if len(seg) == 0:
-            continue
-        peak = int(np.argmax(np.abs(seg)))
-        sign0 = np.sign(seg[peak])
-        if sign0 == 0:
-            continue
-        crossed = np.flatnonzero(np.sign(seg[peak:]) == -sign0)
-        if len(crossed) == 0:
-            continue
-        after = seg[peak + crossed[0] :]
-        worst = max(worst, float(np.max(-sign0 * after)))
+    for value in overshoot_after_events(
+        t, error, sorted(events), end=float(t[-1]), cuts=cuts, include_end=False
+    ):
+        worst = max(worst, value)
     return math.degrees(worst)
 
 
@@ -111,32 +110,34 @@ def oscillation_incidents(
     ``+-limit``) or when the angle crosses the setpoint at least ``crossings`` times with an
     amplitude of ``amplitude`` or more: a crossing is counted when the error passes from beyond
     ``-amplitude`` to beyond ``+amplitude`` or back (a hysteresis, so sensor noise around the
-    setpoint is not an oscillation).
+    setpoint is not an oscillation). :func:`robustpid.analysis.oscillation_count`.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times [s].
+    error : numpy.ndarray
+        Setpoint minus measurement [rad].
+    command : numpy.ndarray
+        The command [N m].
+    limit : float
+        The command's limit [N m].
+    window : float
+        Window length [s].
+    amplitude : float
+        The hysteresis [rad].
+    crossings : int
+        Crossings that make a window an oscillation.
     """
-    if len(t) < 2:
-        return 0
-    count = 0
-    n_windows = math.floor((t[-1] - t[0]) / window + 1e-9)
-    for w in range(n_windows):
-        sel = (t >= t[0] + w * window) & (t < t[0] + (w + 1) * window)
-        u, e = command[sel], error[sel]
-        if len(u) == 0:
-            continue
-        if u.max() >= 0.99 * limit and u.min() <= -0.99 * limit:
-            count += 1
-            continue
-        side = 0
-        n = 0
-        for v in e:
-            if v >= amplitude and side <= 0:
-                n += side < 0
-                side = 1
-            elif v <= -amplitude and side >= 0:
-                n += side > 0
-                side = -1
-        if n >= crossings:
-            count += 1
-    return count
+    return oscillation_count(
+        t,
+        error,
+        amplitude=amplitude,
+        window=window,
+        crossings=crossings,
+        command=command,
+        limit=limit,
+    )
 
 
 def bootstrap_median(

@@ -27,6 +27,7 @@ import numpy as np
 
 from robustpid import _validate
 from robustpid._files import atomic_path
+from robustpid.analysis.samples import settling_after_events
 from robustpid.bench.metrics import bootstrap_median
 
 if TYPE_CHECKING:
@@ -43,18 +44,18 @@ _METRICS = ("rms_position_error_m", "max_position_error_m", "settling_time_s")
 
 
 def _settling(t: np.ndarray, err: np.ndarray, arrivals: list[float], dwell: float) -> float:
-    times = []
-    for t0 in arrivals:
-        window = (t >= t0) & (t < t0 + dwell)
-        tw, ew = t[window], err[window]
-        outside = np.flatnonzero(ew > SETTLE_TOLERANCE_M)
-        if outside.size == 0:
-            times.append(0.0)
-        elif outside[-1] + 1 < len(tw):
-            times.append(float(tw[outside[-1] + 1] - t0))
-        else:
-            times.append(dwell)
-    return float(np.median(times))
+    # within the band until the dwell ends (the sample at its end excluded), 0 if inside all the
+    # dwell; the dwell's length for a corner where it never settles
+    times = settling_after_events(
+        t,
+        err,
+        arrivals,
+        band=SETTLE_TOLERANCE_M,
+        window=dwell,
+        include_end=False,
+        zero_if_inside=True,
+    )
+    return float(np.median([dwell if math.isinf(s) else s for s in times]))
 
 
 def _position_error(result: SimResult, name: str) -> np.ndarray:

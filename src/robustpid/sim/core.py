@@ -23,6 +23,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from robustpid import _validate
+from robustpid.analysis.response import tracking_error
 from robustpid.pid import PID
 from robustpid.plants.base import Plant, finite_values
 from robustpid.sim.parts import (
@@ -879,11 +880,8 @@ def _metrics_of(result: SimResult, loop: str) -> dict[str, Any]:
 
 def _tracking(err: np.ndarray) -> dict[str, float]:
     # RMS, largest and final absolute error of a tracking error signal
-    return {
-        "rms_error": float(np.sqrt(np.mean(err**2))),
-        "max_abs_error": float(np.max(np.abs(err))),
-        "final_abs_error": float(abs(err[-1])),
-    }
+    te = tracking_error(err)
+    return {"rms_error": te.rms, "max_abs_error": te.max_abs, "final_abs_error": te.final_abs}
 
 
 def result_metrics(sim: Simulator, result: SimResult) -> dict[str, Any]:

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from robustpid import _validate
+from robustpid.analysis.response import tracking_error
 from robustpid.pid import PID
 from robustpid.plants.base import Plant
 from robustpid.plants.planar_quadrotor import PlanarQuadrotor
@@ -83,17 +84,16 @@ def _position_metrics(
     result: SimResult, name: str, axes: Sequence[str], tilt: np.ndarray, motors: np.ndarray
 ) -> dict[str, Any]:
     """The vehicle figures of a run from its signals: position errors, tilt, saturation."""
-    err2 = np.zeros(len(result.t))
-    for ax in axes:
-        err2 += (result.signals[f"{name}.{ax}_sp"] - result.state(ax)) ** 2
-    err = np.sqrt(err2)
+    pos = tracking_error(
+        np.column_stack([result.signals[f"{name}.{ax}_sp"] - result.state(ax) for ax in axes])
+    )
     z = result.state("z")
     airborne = np.flatnonzero(z > 0.05)
     landed_again = bool(airborne.size and np.any(z[airborne[0] :] <= 0.0))
     return {
-        "rms_position_error_m": float(np.sqrt(np.mean(err2))),
-        "max_position_error_m": float(np.max(err)),
-        "final_position_error_m": float(err[-1]),
+        "rms_position_error_m": pos.rms,
+        "max_position_error_m": pos.max_abs,
+        "final_position_error_m": pos.final_abs,
         "max_tilt_deg": float(np.degrees(np.max(np.abs(tilt)))),
         "motor_saturation_share": float(np.mean(motors != 0)),
         "crashed": bool(landed_again or np.any(np.abs(tilt) > math.pi / 2)),

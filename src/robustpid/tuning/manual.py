@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from robustpid import analysis
 from robustpid.tuning.loops import LoopSpec, run_pid
 from robustpid.tuning.models import PIDGains, ultimate_point
 
@@ -124,14 +125,17 @@ def trial_metrics(
             part = part - np.polyval(np.polyfit(tp_, part, 1), tp_)
             swings.append(float(np.ptp(part)) / abs(step))
     oscillating = finite and bool(swings) and max(swings) > 0.10
-    rel = (y[sel] - y0) / step
-    over = max(0.0, float(np.max(rel)) - 1.0) * 100.0 if rel.size and finite else math.inf
-    k = int(np.argmax(rel)) if rel.size and finite else 0
-    tail = max(1, len(y) // 10)
-    offset = abs(float(np.mean(err[-tail:]))) / abs(step) if finite else math.inf
+    if finite and np.any(sel):
+        # the step from y0 by `step` at step_at, up to the load
+        m = analysis.step_metrics(t, y, step=step, initial=y0, start=step_at, stop=end)
+        over, to_peak = m.overshoot_pct, m.peak_time
+    else:  # a diverged trial overshoots without bound; its peak is not looked for
+        over = math.inf
+        to_peak = float(t[sel][0] - step_at) if np.any(sel) else math.nan
+    offset = abs(analysis.final_value(err, tail=0.1)) / abs(step) if finite else math.inf
     return {
         "overshoot_pct": over,
-        "time_to_peak_s": float(t[sel][k] - step_at) if rel.size else math.nan,
+        "time_to_peak_s": to_peak,
         "offset": offset,
         "diverged": float(diverged),
         "oscillating": float(oscillating),

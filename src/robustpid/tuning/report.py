@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from robustpid import analysis
 from robustpid.tuning.models import Model, PIDGains
 
 __all__ = ["RobustnessReport", "controller_response", "robustness_report", "step_metrics"]
@@ -175,49 +176,39 @@ def controller_response(
 def step_metrics(t: np.ndarray, y: np.ndarray, target: float) -> dict[str, float]:
     """Rise time (10-90 % of ``target``) [s], overshoot [% of target], 2 % settling time [s].
 
-    ``steady_state_error`` is ``target`` minus the mean of the last 5 % of ``y``.
+    ``steady_state_error`` is ``target`` minus the mean of the last 5 % of ``y``. The figures are
+    :func:`robustpid.analysis.step_metrics`' for a step from 0 to ``target``, a sample on the
+    band's edge inside; NaN for a response that is not finite or a ``target`` of 0.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times [s], from the step.
+    y : numpy.ndarray
+        The response [output units].
+    target : float
+        The step's size [output units].
     """
-    t, y = np.asarray(t, float), np.asarray(y, float)
-    n_tail = max(1, len(y) // 20)
-    final = float(np.mean(y[-n_tail:]))
-    out = {"steady_state_error": target - final}
-    if target == 0 or not np.all(np.isfinite(y)):
-        return {**out, "rise_time_s": math.nan, "overshoot_pct": math.nan,
-                "settling_time_s": math.nan}  # fmt: skip
-    yn = y / target
-    above10 = np.nonzero(yn >= 0.1)[0]
-    above90 = np.nonzero(yn >= 0.9)[0]
-    rise = float(t[above90[0]] - t[above10[0]]) if above10.size and above90.size else math.inf
-    overshoot = max(0.0, float(np.max(yn)) - 1.0) * 100.0
-    settle = _settling_time(t, np.abs(yn - 1.0) > 0.02)
-    return {**out, "rise_time_s": rise, "overshoot_pct": overshoot, "settling_time_s": settle}
-
-
-def _settling_time(t: np.ndarray, outside: np.ndarray) -> float:
-    # from the start to the first sample after the last one outside the band [s]: 0 if none is
-    # outside, inf if the last is
-    idx = np.nonzero(outside)[0]
-    if idx.size == 0:
-        return 0.0
-    if idx[-1] == len(outside) - 1:
-        return math.inf
-    return float(t[idx[-1] + 1] - t[0])
+    m = analysis.step_metrics(t, y, step=target, settling_band=0.02, tail=0.05)
+    return {
+        "steady_state_error": m.steady_state_error,
+        "rise_time_s": m.rise_time,
+        "overshoot_pct": m.overshoot_pct,
+        "settling_time_s": m.settling_time,
+    }
 
 
 def _load_metrics(t: np.ndarray, y: np.ndarray, load: float) -> dict[str, float]:
     if not np.all(np.isfinite(y)):
         return {"peak": math.inf, "peak_time_s": math.nan, "settling_time_s": math.inf,
                 "iae": math.inf}  # fmt: skip
-    i = int(np.argmax(np.abs(y)))
-    peak = float(y[i])
-    band = 0.02 * abs(peak)
-    settle = _settling_time(t, np.abs(y) > band)
-    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    # back within 2 % of the peak; the IAE as sum(|y|) dt
+    m = analysis.disturbance_metrics(t, y, band=0.02, dt=float(t[1] - t[0]) if len(t) > 1 else None)
     return {
-        "peak": peak,
-        "peak_time_s": float(t[i] - t[0]),
-        "settling_time_s": settle,
-        "iae": float(np.sum(np.abs(y)) * dt),
+        "peak": m.peak,
+        "peak_time_s": m.peak_time,
+        "settling_time_s": m.settling_time,
+        "iae": m.iae,
     }
 
 

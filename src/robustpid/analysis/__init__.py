@@ -1,0 +1,93 @@
+"""How good was a response: one definition of each figure, with its band and hold as parameters.
+
+- :mod:`~robustpid.analysis.samples` (standard library): settling after events
+  (:func:`settling_after_events`), settling in a window (:func:`settling_time`), the overshoot
+  past a target (:func:`overshoot`), and the windows events make (:func:`event_windows`);
+- :mod:`~robustpid.analysis.response` (numpy): step metrics (:func:`step_metrics`: rise time,
+  peak, overshoot, undershoot, settling, final value), disturbance metrics, IAE/ISE/ITAE
+  (:func:`integral_errors`), tracking error (:func:`tracking_error`), overshoot after events
+  and oscillation windows.
+
+The simulator scores its runs with these, as do the benchmarks, the tuning reports and the
+demo; each passes its own band, hold and window. The conventions (times, bands, what "never
+settles" returns, non-finite samples) are written in each submodule's docstring. The names are
+imported when first used, so the standard-library half loads without numpy.
+"""
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from robustpid.analysis.response import (
+        DisturbanceMetrics,
+        IntegralErrors,
+        StepMetrics,
+        TrackingError,
+        disturbance_metrics,
+        final_value,
+        integral_errors,
+        oscillation_count,
+        overshoot_after_events,
+        step_metrics,
+        tracking_error,
+    )
+    from robustpid.analysis.samples import (
+        HOLD_SLACK_S,
+        event_windows,
+        overshoot,
+        settling_after_events,
+        settling_time,
+    )
+
+# name -> submodule
+_EXPORTS = {
+    "DisturbanceMetrics": "response",
+    "IntegralErrors": "response",
+    "StepMetrics": "response",
+    "TrackingError": "response",
+    "disturbance_metrics": "response",
+    "final_value": "response",
+    "integral_errors": "response",
+    "oscillation_count": "response",
+    "overshoot_after_events": "response",
+    "step_metrics": "response",
+    "tracking_error": "response",
+    "HOLD_SLACK_S": "samples",
+    "event_windows": "samples",
+    "overshoot": "samples",
+    "settling_after_events": "samples",
+    "settling_time": "samples",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+__all__ = [
+    "HOLD_SLACK_S",
+    "DisturbanceMetrics",
+    "IntegralErrors",
+    "StepMetrics",
+    "TrackingError",
+    "disturbance_metrics",
+    "event_windows",
+    "final_value",
+    "integral_errors",
+    "oscillation_count",
+    "overshoot",
+    "overshoot_after_events",
+    "settling_after_events",
+    "settling_time",
+    "step_metrics",
+    "tracking_error",
+]

@@ -47,6 +47,12 @@ def _floats(name: str, values: object) -> list[float]:
         raise TypeError(f"{name} must be a sequence of real numbers, got {values!r}")
     tolist = getattr(values, "tolist", None)
     raw = tolist() if callable(tolist) else values
+    if getattr(getattr(values, "dtype", None), "kind", "") == "f" and isinstance(raw, list):
+        if raw and isinstance(raw[0], list):
+            raise TypeError(f"{name}[0] must be a real number, got {raw[0]!r}")
+        if not raw:
+            raise ValueError(f"{name} must hold at least one sample, got none")
+        return raw  # a one-dimensional float array: Python floats already
     if not isinstance(raw, (list, tuple)):
         try:
             raw = list(raw)  # type: ignore[arg-type]
@@ -60,6 +66,8 @@ def _floats(name: str, values: object) -> list[float]:
 
 def _times(t: object) -> list[float]:
     ts = _floats("t", t)
+    if all(map(math.isfinite, ts)) and all(map(float.__lt__, ts, ts[1:])):
+        return ts
     for i, v in enumerate(ts):
         if not math.isfinite(v):
             raise ValueError(f"t must be finite, got t[{i}] = {v!r}")
@@ -67,7 +75,7 @@ def _times(t: object) -> list[float]:
             raise ValueError(
                 f"t must be strictly increasing, got t[{i - 1}] = {ts[i - 1]!r}, t[{i}] = {v!r}"
             )
-    return ts
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def _trace(name: str, values: object, n: int) -> list[float]:

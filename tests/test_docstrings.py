@@ -19,6 +19,7 @@ import importlib
 import inspect
 import re
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 
@@ -30,6 +31,9 @@ MODULES = [
     "robustpid.vehicles",
     "robustpid.realtime",
     "robustpid.tuning",
+    "robustpid.analysis",
+    "robustpid.bench",
+    "robustpid.plotting",
 ]
 
 
@@ -218,3 +222,12 @@ def test_a_record_may_document_its_fields_as_attributes() -> None:
         y: float
 
     assert missing_parameters(Record) == ["y"]
+
+
+def test_every_public_package_is_walked() -> None:
+    # a new public package (or a top-level module outside the core's re-exports) must join
+    # MODULES, or its callables would escape the test above
+    src = Path(__file__).resolve().parents[1] / "src" / "robustpid"
+    packages = {f"robustpid.{p.parent.name}" for p in src.glob("*/__init__.py")}
+    missing = sorted(name for name in packages if name not in MODULES)
+    assert not missing, f"add to MODULES: {missing}"

@@ -1,8 +1,8 @@
 """The package's layers, pinned: each module imports only from its own layer and those below.
 
 From the bottom: the control law and its parts (standard library only), the plants, the
-controllers built on the law, the simulator, the plots, the analysis and tuning, the real-time
-runtime, the benchmarks, and the command line. A name with a leading underscore is private to its
+controllers built on the law, the response analysis (which the simulator scores its runs with),
+the simulator, the plots, the tuning, the real-time runtime, the benchmarks, and the command line. A name with a leading underscore is private to its
 package: another package may not import it (``robustpid._validate``, ``_files`` and ``_law``,
 private modules of the core, are the core's shared layer and are imported by name).
 """
@@ -39,9 +39,18 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("runtime", ("robustpid.realtime",)),
     ("bench", ("robustpid.bench", "robustpid.demo")),
 ]
-ORDER = ["core", "plants", "controllers", "sim", "plots", "tuning", "runtime", "bench", "cli"]
-# the response analysis (numpy) sits below the simulator, which scores its runs with it
-ORDER.insert(ORDER.index("sim"), "analysis")
+ORDER = [
+    "core",
+    "plants",
+    "controllers",
+    "analysis",
+    "sim",
+    "plots",
+    "tuning",
+    "runtime",
+    "bench",
+    "cli",
+]
 
 
 def _module(path: Path) -> str:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from robustpid import _validate
+from robustpid.analysis.response import tracking_error
 from robustpid.controllers import PlanarQuadrotorHover, QuadrotorCascade, WaypointPath
 from robustpid.plants.base import Plant
 from robustpid.plants.planar_quadrotor import PlanarQuadrotor
@@ -37,6 +38,7 @@ from robustpid.sim.parts import (
     _signal,
     steps,
 )
+from robustpid.sim.rigs import QUADROTOR
 
 __all__ = [
     "SCENARIOS",
@@ -70,17 +72,16 @@ def _position_metrics(
     result: SimResult, name: str, axes: Sequence[str], tilt: np.ndarray, motors: np.ndarray
 ) -> dict[str, Any]:
     """The vehicle figures of a run from its signals: position errors, tilt, saturation."""
-    err2 = np.zeros(len(result.t))
-    for ax in axes:
-        err2 += (result.signals[f"{name}.{ax}_sp"] - result.state(ax)) ** 2
-    err = np.sqrt(err2)
+    pos = tracking_error(
+        np.column_stack([result.signals[f"{name}.{ax}_sp"] - result.state(ax) for ax in axes])
+    )
     z = result.state("z")
     airborne = np.flatnonzero(z > 0.05)
     landed_again = bool(airborne.size and np.any(z[airborne[0] :] <= 0.0))
     return {
-        "rms_position_error_m": float(np.sqrt(np.mean(err2))),
-        "max_position_error_m": float(np.max(err)),
-        "final_position_error_m": float(err[-1]),
+        "rms_position_error_m": pos.rms,
+        "max_position_error_m": pos.max_abs,
+        "final_position_error_m": pos.final_abs,
         "max_tilt_deg": float(np.degrees(np.max(np.abs(tilt)))),
         "motor_saturation_share": float(np.mean(motors != 0)),
         "crashed": bool(landed_again or np.any(np.abs(tilt) > math.pi / 2)),
@@ -392,8 +393,8 @@ def _quadrotor(seed: int, setpoint: SetpointLike | None) -> tuple[Simulator, lis
     return _quadrotor_simulator(ctrl, seed, 1.0, 3.0), plant.initial_state()
 
 
-#: Names accepted by :func:`quadrotor_scenario`.
-SCENARIOS: tuple[str, ...] = ("steps", "square", "tilt-recovery")
+#: Names accepted by :func:`quadrotor_scenario` (the quadrotor rig's, :mod:`robustpid.sim.rigs`).
+SCENARIOS: tuple[str, ...] = QUADROTOR.scenarios
 
 #: The square's corners [m]: 1 m sides at 1 m height.
 SQUARE = ((0.0, 0.0, 1.0), (1.0, 0.0, 1.0), (1.0, 1.0, 1.0), (0.0, 1.0, 1.0), (0.0, 0.0, 1.0))

@@ -47,6 +47,7 @@ PUBLIC = (
     "robustpid.vehicles",
     "robustpid.realtime",
     "robustpid.controllers",
+    "robustpid.analysis",
     "robustpid.sim.mujoco_bridge",
 )
 #: Code spans that look like names but are not robustpid's API (symbols, the write-up's and
@@ -61,6 +62,9 @@ NOT_API = {
     "obj.update": "any object's update",
     "LICENSE": "a file (test_readme_paths_exist)",
     "CHANGELOG.md": "a file (test_readme_paths_exist)",
+    "control.step_info": "python-control's step_info, which robustpid.analysis agrees with",
+    "inf": "a float value",
+    "null": "JSON's null",
     "ln": "a formula: the natural logarithm",
     "quadrotor_gusts.png": "a file that bench quadrotor --plots writes",
     "quadrotor_gust_G.png": "the files that bench quadrotor --plots writes, one per gust level",

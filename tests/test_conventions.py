@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import robustpid.controllers as controllers
 import robustpid.controllers.quadrotor.conventions as conventions
-import robustpid.vehicles as vehicles
 from helpers import unit_quaternions
 from robustpid.controllers import (
     RAD_S_PER_RPM,
@@ -37,14 +37,14 @@ YAW_90 = (S, 0.0, 0.0, S)  # scalar first: cos(90/2), 0, 0, sin(90/2) about z
 ROLL_90 = (S, S, 0.0, 0.0)  # 90 degrees about body x
 
 
-def test_quadrotor_params_is_exported_from_vehicles() -> None:
-    assert vehicles.QuadrotorParams is QuadrotorParams
-    assert "QuadrotorParams" in vehicles.__all__
+def test_quadrotor_params_is_exported_from_controllers() -> None:
+    assert controllers.QuadrotorParams is QuadrotorParams
+    assert "QuadrotorParams" in controllers.__all__
 
 
 def test_every_name_in_all_is_there() -> None:
-    for name in vehicles.__all__:
-        assert hasattr(vehicles, name), name
+    for name in controllers.__all__:
+        assert hasattr(controllers, name), name
 
 
 def test_the_modules_examples_hold() -> None:

@@ -108,7 +108,7 @@ def test_a_reference_resolves_as_its_docstring_means_it() -> None:
     assert ext._exists("MAX_STEPS", "robustpid.sim.core", "")
     assert ext._exists("fault_count", "robustpid", "PID")
     assert ext._exists("print", "robustpid.tuning", "")
-    assert ext._exists("Vec3", "robustpid.vehicles", "")
+    assert ext._exists("Vec3", "robustpid.controllers.quadrotor", "")
     # does not exist: stays a warning
     assert not ext._exists("no_such_name", "robustpid", "PID")
     assert not ext._exists("robustpid.sim.default_setup", "robustpid.plants", "")

@@ -28,7 +28,6 @@ MODULES = [
     "robustpid.plants",
     "robustpid.sim",
     "robustpid.controllers",
-    "robustpid.vehicles",
     "robustpid.realtime",
     "robustpid.tuning",
     "robustpid.analysis",

@@ -33,7 +33,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ),
     ("plants", ("robustpid.plants",)),
     ("plots", ("robustpid.plotting",)),
-    ("controllers", ("robustpid.controllers", "robustpid.vehicles")),
+    ("controllers", ("robustpid.controllers",)),
     ("sim", ("robustpid.sim",)),
     ("tuning", ("robustpid.tuning",)),
     ("analysis", ("robustpid.analysis",)),

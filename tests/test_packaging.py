@@ -52,7 +52,6 @@ def test_public_names_are_documented() -> None:
         "robustpid.cascade",
         "robustpid.controllers",
         "robustpid.plants",
-        "robustpid.vehicles",
         "robustpid.realtime",
         "robustpid.demo",
     ],

@@ -44,7 +44,6 @@ PUBLIC = (
     "robustpid.sim",
     "robustpid.plants",
     "robustpid.tuning",
-    "robustpid.vehicles",
     "robustpid.realtime",
     "robustpid.controllers",
     "robustpid.analysis",

@@ -308,8 +308,9 @@ def resolve_reference(
     """Resolve a Python reference the way its docstring means it (``missing-reference``).
 
     A docstring names an object as its own module sees it: ``rate_gains`` in
-    ``robustpid.vehicles.quadrotor`` is documented as ``robustpid.vehicles.rate_gains``, and
-    ``robustpid.tuning.rules.ultimate_rule`` as ``robustpid.tuning.ultimate_rule``. The reference
+    ``robustpid.controllers.quadrotor.rate`` is documented as
+    ``robustpid.controllers.rate_gains``, and ``robustpid.tuning.rules.ultimate_rule`` as
+    ``robustpid.tuning.ultimate_rule``. The reference
     is resolved to the documented object that is the same object, or else to the one documented
     object whose name ends with the target, preferring the referring class and module. Anything
     else stays unresolved, and a nitpicky build warns.

@@ -58,6 +58,7 @@ from typing import Any
 import numpy as np
 
 from robustpid import _validate
+from robustpid.analysis import integral_errors
 from robustpid.bench.metrics import (
     bootstrap_median,
     max_overshoot_deg,
@@ -239,8 +240,8 @@ def run_episode(controller: str, index: int, rig: Rig = RIG) -> dict[str, Any]:
         "release_recovery_s": recovery,
         "max_overshoot_deg": max_overshoot_deg(t, e, before, cuts),
         "oscillation_incidents": oscillation_incidents(t, e, u, rig.torque_limit),
-        "iae": float(np.sum(np.abs(e)) * dt) if fall is None else math.inf,
-        "effort": float(np.sum(np.abs(u)) * dt),
+        "iae": integral_errors(e, dt=dt).iae if fall is None else math.inf,
+        "effort": integral_errors(u, dt=dt).iae,  # the integral of |u|
         "saturated_share": float(np.mean(np.abs(u) >= 0.99 * rig.torque_limit)),
     }
 

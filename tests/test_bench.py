@@ -200,3 +200,34 @@ def test_bench_quadrotor_writes_its_plots(tmp_path: Path) -> None:
         assert Path(p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(ValueError):
         run_quadrotor_bench(0)
+
+
+def test_gains_replace_the_designed_settings_of_a_controller() -> None:
+    from robustpid.bench.pendulum import make_controller, pid_gains
+
+    kp, ki, kd = pid_gains()
+    assert make_controller("anti_windup", lambda t: 0.0).pid.tunings[:3] == (kp, ki, kd)
+    loop = make_controller("anti_windup", lambda t: 0.0, gains={"kp": 7.0, "kd": 0.4})
+    assert loop.pid.tunings[:3] == (7.0, ki, 0.4)
+    low = make_controller("anti_windup_lowpass", lambda t: 0.0, gains={"derivative_cutoff_hz": 5.0})
+    assert low.pid.derivative_cutoff_hz == 5.0
+    # the same gains as the design give the same episode; others another one
+    assert run_episode("anti_windup", 1, gains={"kp": kp}) == run_episode("anti_windup", 1)
+    assert run_episode("anti_windup", 1, gains={"kp": 0.5 * kp}) != run_episode("anti_windup", 1)
+
+
+@pytest.mark.parametrize(
+    ("controller", "gains", "error"),
+    [
+        ("lqr", {"kp": 1.0}, ValueError),
+        ("cascaded", {"kp": 1.0}, ValueError),
+        ("textbook", {"kp": -1.0}, ValueError),
+        ("textbook", {"kp": float("nan")}, ValueError),
+        ("textbook", [("kp", 1.0)], TypeError),
+    ],
+)
+def test_gains_that_do_not_apply_are_refused(controller: str, gains: object, error: type) -> None:
+    from robustpid.bench.pendulum import make_controller
+
+    with pytest.raises(error, match="gains"):
+        make_controller(controller, lambda t: 0.0, gains=gains)  # type: ignore[arg-type]

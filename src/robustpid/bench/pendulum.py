@@ -48,7 +48,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
@@ -80,6 +80,7 @@ from robustpid.sim.setups import steps as piecewise_constant
 
 __all__ = [
     "CONTROLLERS",
+    "GAIN_NAMES",
     "RIG",
     "Rig",
     "episode_schedule",
@@ -153,9 +154,60 @@ def pid_gains(rig: Rig = RIG) -> tuple[float, float, float]:
     return rig.pid_gains()
 
 
-def make_controller(name: str, setpoint: Callable[[float], float], rig: Rig = RIG) -> Any:
-    """The controller ``name`` (one of :data:`CONTROLLERS`) following ``setpoint``."""
+#: the settings each controller's ``gains`` may override (:func:`make_controller`)
+GAIN_NAMES: dict[str, tuple[str, ...]] = {
+    "textbook": ("kp", "ki", "kd"),
+    "anti_windup": ("kp", "ki", "kd"),
+    "anti_windup_lowpass": ("kp", "ki", "kd", "derivative_cutoff_hz"),
+    "cascaded": ("rate_bandwidth", "angle_bandwidth", "max_rate"),
+    "lqr": (),
+}
+
+
+def _gains(name: str, gains: Mapping[str, float] | None) -> dict[str, float]:
+    if gains is None:
+        return {}
+    if not isinstance(gains, Mapping):
+        raise TypeError(f"gains must be a mapping of setting name to value, not {gains!r}")
+    allowed = GAIN_NAMES[name]
+    out: dict[str, float] = {}
+    for key, value in gains.items():
+        if key not in allowed:
+            raise ValueError(
+                f"gains: {key!r} is not a setting of the {name!r} controller; "
+                f"allowed: {', '.join(allowed) or 'none'}"
+            )
+        out[key] = _validate.positive(f"gains[{key!r}]", value)
+    return out
+
+
+def make_controller(
+    name: str,
+    setpoint: Callable[[float], float],
+    rig: Rig = RIG,
+    gains: Mapping[str, float] | None = None,
+) -> Any:
+    """The controller ``name`` (one of :data:`CONTROLLERS`) following ``setpoint``.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`CONTROLLERS`.
+    setpoint : callable
+        The angle setpoint [rad] as a function of time [s].
+    rig : Rig
+        The rig (its limits, rates and designed gains).
+    gains : mapping or None
+        Settings that replace the designed ones (the names in :data:`GAIN_NAMES` for the
+        controller: ``kp``, ``ki``, ``kd`` of a PID, ``derivative_cutoff_hz`` of the low-passed
+        one, ``rate_bandwidth``, ``angle_bandwidth`` [rad/s] and ``max_rate`` [rad/s] of the
+        cascade); each > 0. ``None``: the rig's design.
+    """
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
+    over = _gains(name, gains)
     kp, ki, kd = pid_gains(rig)
+    kp, ki, kd = over.get("kp", kp), over.get("ki", ki), over.get("kd", kd)
     lim = rig.torque_limit
     loop = rig.loop("angle")
     y, u = loop.measurement, loop.command
@@ -166,19 +218,20 @@ def make_controller(name: str, setpoint: Callable[[float], float], rig: Rig = RI
         pid = PID(kp, ki, kd, output_limits=(-lim, lim))
         return PIDLoop(pid, y, u, setpoint, rig.control_hz, name=name)
     if name == "anti_windup_lowpass":
-        pid = PID(kp, ki, kd, output_limits=(-lim, lim), derivative_cutoff_hz=20.0)
+        cutoff = over.get("derivative_cutoff_hz", 20.0)
+        pid = PID(kp, ki, kd, output_limits=(-lim, lim), derivative_cutoff_hz=cutoff)
         return PIDLoop(pid, y, u, setpoint, rig.control_hz, name=name)
     if name == "cascaded":
+        shape = {k: over[k] for k in ("rate_bandwidth", "angle_bandwidth", "max_rate") if k in over}
         cascade = pendulum_cascade(
             inertia=rig.params.inertia,
             torque_limit=lim,
             rate_hz=rig.control_hz,
             angle_hz=rig.control_hz,
+            **shape,
         )
         return CascadeLoop(cascade, list(loop.outputs), u, setpoint, name=name)
-    if name == "lqr":
-        return LQRController(lqr_gains(rig), lim, setpoint, rate_hz=rig.control_hz)
-    raise ValueError(f"unknown controller {name!r}; choose from {CONTROLLERS}")
+    return LQRController(lqr_gains(rig), lim, setpoint, rate_hz=rig.control_hz)
 
 
 def build_simulator(
@@ -188,8 +241,25 @@ def build_simulator(
     rig: Rig = RIG,
     *,
     hold: bool = True,
+    gains: Mapping[str, float] | None = None,
 ) -> Simulator:
-    """The rig in closed loop with ``controller`` under ``schedule``."""
+    """The rig in closed loop with ``controller`` under ``schedule``.
+
+    Parameters
+    ----------
+    controller : str
+        One of :data:`CONTROLLERS`.
+    schedule : Schedule
+        The episode's start, steps, pushes and obstacle.
+    seed : int
+        The simulator's noise seed.
+    rig : Rig
+        The rig.
+    hold : bool
+        Whether the obstacle holds the pendulum.
+    gains : mapping or None
+        Settings that replace the designed ones (:func:`make_controller`).
+    """
     sp = piecewise_constant((0.0, 0.0), *schedule.steps)
     disturbances: list[Any] = [
         Kick("omega", [t for t, _ in schedule.pushes], [d for _, d in schedule.pushes])
@@ -199,7 +269,7 @@ def build_simulator(
             Hold("theta", math.radians(rig.hold_deg), schedule.hold_start, rig.hold_s, "omega")
         )
     return rig.simulator(
-        [make_controller(controller, sp, rig)],
+        [make_controller(controller, sp, rig, gains)],
         disturbances=disturbances,
         seed=seed,
         record_hz=rig.control_hz,
@@ -211,10 +281,24 @@ def _fall_time(result: SimResult, rig: Rig) -> float | None:
     return float(result.t[fallen[0]]) if len(fallen) else None
 
 
-def run_episode(controller: str, index: int, rig: Rig = RIG) -> dict[str, Any]:
-    """Run one episode and return its metrics (and nothing heavy, for the process pool)."""
+def run_episode(
+    controller: str, index: int, rig: Rig = RIG, gains: Mapping[str, float] | None = None
+) -> dict[str, Any]:
+    """Run one episode and return its metrics (and nothing heavy, for the process pool).
+
+    Parameters
+    ----------
+    controller : str
+        One of :data:`CONTROLLERS`.
+    index : int
+        The episode: its schedule and its noise seed.
+    rig : Rig
+        The rig (its ``episode_s`` is the episode's length).
+    gains : mapping or None
+        Settings that replace the designed ones (:func:`make_controller`).
+    """
     sched = episode_schedule(index, rig)
-    sim = build_simulator(controller, sched, seed=index, rig=rig)
+    sim = build_simulator(controller, sched, seed=index, rig=rig, gains=gains)
     res = sim.run(rig.episode_s, [sched.start_angle, 0.0])
     name = sim.controllers[0].name
     sp = res.signals[f"{name}.setpoint"]

@@ -1,0 +1,499 @@
+"""The pendulum benchmark's episodes, many at once: the batched rig and the five controllers.
+
+:func:`run_episodes` runs N episodes of :mod:`robustpid.bench.pendulum` together: the plants
+(:class:`~robustpid.batch.plants.BatchPendulum`), the motor, the encoder and the gyro
+(:mod:`robustpid.batch.parts`), the pushes and the obstacle, and the controller, each as numpy
+arrays of N columns, integrated with RK4 at the physics rate, the controllers ticking at the
+control rate. Each episode does the operations of the scalar simulator in the same order with
+the same random draws, so its result equals :func:`robustpid.bench.pendulum.run_episode` for the
+same controller, index, rig and gains (``tests/test_batch_sim.py`` pins it).
+
+Episodes run in chunks of ``chunk``: memory grows with the chunk, not with the whole call. Per
+episode of a chunk the run holds the gyro's noise, drawn up front as the scalar simulator draws
+it (one float per control tick), and the recorded angle and applied torque (two floats per
+control tick), from which the episode's metrics are computed as :func:`run_episode` computes
+them (with :mod:`robustpid.bench.metrics` and :mod:`robustpid.analysis`).
+
+The controllers' laws here are private vectorised copies of the few operations the five
+benchmark controllers run (a PID with clamp or no anti-windup, derivative on the measurement or
+the error, an optional derivative low-pass; the two-level cascade; the LQR): enough for the
+benchmark, not a general batch PID.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from robustpid import _validate
+from robustpid.analysis import integral_errors
+from robustpid.batch.parts import BatchActuator, BatchHold, BatchKicks, BatchSensor, draw_noise
+from robustpid.batch.plants import BatchPendulum
+from robustpid.bench.metrics import max_overshoot_deg, oscillation_incidents, stabilization_times
+from robustpid.bench.pendulum import (
+    CONTROLLERS,
+    Schedule,
+    episode_schedule,
+    lqr_gains,
+    make_controller,
+    run_episode,
+)
+from robustpid.pid import PID
+from robustpid.sim.parts import Hold, Kick
+from robustpid.sim.rigs import Rig
+
+__all__ = ["CHUNK", "run_episodes"]
+
+#: Episodes integrated together by default (memory: about 24 bytes per control tick each).
+CHUNK = 512
+
+_TWO_PI = 2.0 * math.pi
+
+
+def _bound(value: float | None, default: float) -> float:
+    return default if value is None else value
+
+
+class _PIDs:
+    # N PIDs of one configuration, the operations of robustpid._law's template for the
+    # features the benchmark uses: clamp or no anti-windup, derivative on measurement or error,
+    # optional derivative low-pass; no slew, feed-forward 0, dt as measured.
+
+    def __init__(self, pids: Sequence[PID]) -> None:
+        first = pids[0]
+        self.clamp = first.anti_windup == "clamp"
+        self.derr = first.derivative_on == "error"
+        for p in pids:
+            if (p.anti_windup == "clamp") != self.clamp or (
+                p.derivative_on == "error"
+            ) != self.derr:
+                raise ValueError("one configuration per batch")  # pragma: no cover
+            if p.anti_windup not in ("clamp", "none") or p.feedforward != 0.0:
+                raise ValueError("not a benchmark PID")  # pragma: no cover
+        self.kp = np.array([p.kp for p in pids])
+        self.ki = np.array([p.ki for p in pids])
+        self.kd = np.array([p.kd for p in pids])
+        self.lo = np.array([_bound(p.output_limits[0], -math.inf) for p in pids])
+        self.hi = np.array([_bound(p.output_limits[1], math.inf) for p in pids])
+        cutoffs = [p.derivative_cutoff_hz for p in pids]
+        self.filter = cutoffs[0] is not None
+        if any((c is not None) != self.filter for c in cutoffs):
+            raise ValueError("one configuration per batch")  # pragma: no cover
+        self.omega = np.array([0.0 if c is None else _TWO_PI * c for c in cutoffs])
+        self._alphas: dict[float, np.ndarray] = {}
+        n = len(pids)
+        self.integral = np.zeros(n)
+        self.ds = np.zeros(n)
+        self.sat = np.zeros(n)
+        self.sat_dir = np.zeros(n)
+        self.prev_m: np.ndarray | None = None
+        self.prev_sp = np.zeros(n)
+
+    def _alpha(self, dt: float) -> np.ndarray:
+        a = self._alphas.get(dt)
+        if a is None:
+            a = self._alphas[dt] = -np.expm1(-self.omega * dt)
+        return a
+
+    def update(self, sp: np.ndarray, m: np.ndarray, dt: float) -> np.ndarray:
+        error = sp - m
+        p = self.kp * error
+        prev = self.prev_m
+        ds = self.ds
+        if prev is None:
+            raw = ds
+        elif self.derr:
+            raw = ((sp - self.prev_sp) - (m - prev)) / dt
+        else:
+            raw = (prev - m) / dt
+        if self.filter:
+            ds = ds + self._alpha(dt) * (raw - ds)
+        else:
+            ds = raw
+        d = self.kd * ds
+        rest = p + d + 0.0
+        integral = self.integral
+        lo, hi = self.lo, self.hi
+        if self.clamp:
+            di = self.ki * error * dt
+            sd = self.sat_dir
+            if sd.any():
+                di = np.where(((sd > 0) & (di > 0.0)) | ((sd < 0) & (di < 0.0)), 0.0, di)
+            grown = integral + di
+            top = hi - rest
+            bottom = lo - rest
+            up = np.where(grown <= top, grown, np.where(top > integral, top, integral))
+            down = np.where(grown >= bottom, grown, np.where(bottom < integral, bottom, integral))
+            integral = np.where(di > 0.0, up, np.where(di < 0.0, down, integral))
+        else:
+            integral = integral + self.ki * error * dt
+        unsat = rest + integral
+        out = np.minimum(np.maximum(unsat, lo), hi)
+        self.sat = np.where(unsat > hi, 1.0, np.where(unsat < lo, -1.0, 0.0))
+        self.integral = integral
+        self.prev_m = m.copy()
+        self.prev_sp = sp.copy()
+        self.ds = ds
+        return out
+
+
+class _Loop:
+    # a batched controller: step(sp, theta, omega, dt) -> torque command
+    def step(self, sp: np.ndarray, theta: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
+        raise NotImplementedError
+
+
+class _PIDLoop(_Loop):
+    def __init__(self, loops: Sequence[Any]) -> None:
+        self.pid = _PIDs([lp.pid for lp in loops])
+        if any(lp.rate_output is not None for lp in loops):
+            raise ValueError("not a benchmark loop")  # pragma: no cover
+
+    def step(self, sp: np.ndarray, theta: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
+        return self.pid.update(sp, theta, dt)
+
+
+class _CascadeLoop(_Loop):
+    def __init__(self, loops: Sequence[Any]) -> None:
+        for lp in loops:
+            if len(lp.cascade.levels) != 2 or lp.rates is not None:
+                raise ValueError("not the benchmark's cascade")  # pragma: no cover
+        self.angle = _PIDs([lp.cascade.levels[0].pid for lp in loops])
+        self.rate = _PIDs([lp.cascade.levels[1].pid for lp in loops])
+
+    def step(self, sp: np.ndarray, theta: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
+        rate_sp = self.angle.update(sp, theta, dt)
+        out = self.rate.update(rate_sp, omega, dt)
+        # saturation passes outwards: the rate level's reaches the angle level's next tick
+        self.angle.sat_dir = self.rate.sat
+        return out
+
+
+class _LQRLoop(_Loop):
+    def __init__(self, loops: Sequence[Any]) -> None:
+        self.k1 = np.array([lp.k[0] for lp in loops])
+        self.k2 = np.array([lp.k[1] for lp in loops])
+        self.k3 = np.array([lp.k[2] for lp in loops])
+        self.hi = np.array([lp.limit for lp in loops])
+        self.lo = -self.hi
+        self.z = np.zeros(len(loops))
+
+    def step(self, sp: np.ndarray, theta: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
+        e = theta - sp
+        z = self.z + e * dt
+        v = -(self.k1 * e + self.k2 * omega + self.k3 * z)
+        out = np.minimum(np.maximum(v, self.lo), self.hi)
+        keep = (out == v) | ((v > out) == (self.k3 * e > 0))
+        self.z = np.where(keep, z, self.z)
+        return out
+
+
+def _batched(controller: str, loops: Sequence[Any]) -> _Loop:
+    if controller == "cascaded":
+        return _CascadeLoop(loops)
+    if controller == "lqr":
+        return _LQRLoop(loops)
+    return _PIDLoop(loops)
+
+
+def _constant(name: str, values: list[float]) -> float:
+    if any(v != values[0] for v in values):
+        raise ValueError(
+            f"run_episodes: every rig of one call needs the same {name}, got {sorted(set(values))}"
+        )
+    return values[0]
+
+
+def _setpoint_events(
+    schedules: Sequence[Schedule], tick_times: np.ndarray
+) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    # per control tick: the columns whose setpoint changes there and their new values (the
+    # piecewise-constant setpoint: the value of the last step at or before the tick's time)
+    per_tick: dict[int, dict[int, float]] = {}
+    for col, sched in enumerate(schedules):
+        if not sched.steps:
+            continue
+        ticks = np.searchsorted(tick_times, [s for s, _ in sched.steps], side="left")
+        for j, (_, value) in zip(ticks.tolist(), sched.steps, strict=True):
+            if j < len(tick_times):
+                per_tick.setdefault(j, {})[col] = value
+    return {
+        j: (np.array(list(d), dtype=np.intp), np.array(list(d.values())))
+        for j, d in per_tick.items()
+    }
+
+
+def _metrics(
+    controller: str,
+    index: int,
+    rig: Rig,
+    sched: Schedule,
+    t: np.ndarray,
+    sp: np.ndarray,
+    theta: np.ndarray,
+    applied: np.ndarray,
+) -> dict[str, Any]:
+    # the figures of robustpid.bench.pendulum.run_episode from the recorded trace
+    fallen = np.flatnonzero(np.abs(theta) > math.radians(rig.fall_deg))
+    fall = float(t[fallen[0]]) if len(fallen) else None
+    end = fall if fall is not None else float(t[-1])
+    keep = t <= end
+    t, e, u = t[keep], (sp - theta)[keep], applied[keep]
+    events = [s for s, _ in sched.steps] + [s for s, _ in sched.pushes]
+    cuts = [sched.hold_start]
+    before = [ev for ev in events if ev < end]
+    stab = stabilization_times(t, e, before, end=end, cuts=cuts)
+    stab += [math.inf] * (len(events) - len(before))
+    release = sched.hold_start + rig.hold_s
+    recovery = stabilization_times(t, e, [release], end=end)[0] if release < end else math.inf
+    dt = 1.0 / rig.control_hz
+    return {
+        "controller": controller,
+        "episode": index,
+        "fell": fall is not None,
+        "stabilization_time_s": float(np.median(stab)) if stab else math.nan,
+        "release_recovery_s": recovery,
+        "max_overshoot_deg": max_overshoot_deg(t, e, before, cuts),
+        "oscillation_incidents": oscillation_incidents(t, e, u, rig.torque_limit),
+        "iae": integral_errors(e, dt=dt).iae if fall is None else math.inf,
+        "effort": integral_errors(u, dt=dt).iae,
+        "saturated_share": float(np.mean(np.abs(u) >= 0.99 * rig.torque_limit)),
+    }
+
+
+def _loops(
+    controller: str, rigs: Sequence[Rig], gains: Sequence[Mapping[str, float] | None]
+) -> list[Any]:
+    # the scalar controllers (their settings, checked as the scalar episode checks them)
+    def zero(t: float) -> float:
+        return 0.0
+
+    if controller != "lqr":
+        return [make_controller(controller, zero, r, g) for r, g in zip(rigs, gains, strict=True)]
+    from robustpid.controllers import LQRController
+
+    for r, g in zip(rigs, gains, strict=True):
+        if g is not None and (not isinstance(g, Mapping) or g):
+            make_controller("lqr", zero, r, g)  # refuses it, as the scalar episode does
+    cache: dict[Rig, list[float]] = {}
+    out = []
+    for r in rigs:
+        k = cache.get(r)
+        if k is None:
+            k = cache[r] = lqr_gains(r)
+        out.append(LQRController(k, r.torque_limit, zero, rate_hz=r.control_hz))
+    return out
+
+
+def _run_chunk(
+    controller: str,
+    rigs: Sequence[Rig],
+    indices: Sequence[int],
+    gains: Sequence[Mapping[str, float] | None],
+) -> list[dict[str, Any]]:
+    n = len(rigs)
+    rig0 = rigs[0]
+    physics_hz, control_hz = rig0.physics_hz, rig0.control_hz
+    h = 1.0 / physics_hz
+    n_steps = round(rig0.episode_s * physics_hz)
+    every = _validate.divider("control_hz", control_hz, "physics_hz", physics_hz)
+    record_every = every  # the benchmark records at the control rate
+    n_reads = n_steps // every + 2
+    schedules = [episode_schedule(i, r) for i, r in zip(indices, rigs, strict=True)]
+    ctrl = _batched(controller, _loops(controller, rigs, gains))
+
+    # the parts, drawn per episode in the scalar simulator's order (sensors in output order:
+    # the encoder draws nothing, the gyro its noise; the pushes and the obstacle draw nothing)
+    sensors = [r.sensors() for r in rigs]
+    encoder = BatchSensor([s["theta"] for s in sensors], None)
+    gyro_noise = np.zeros((n_reads, n))
+    noisy = False
+    for col, (s, seed) in enumerate(zip(sensors, indices, strict=True)):
+        rng = np.random.default_rng(seed)
+        if s["theta"].noise_std:
+            raise ValueError("run_episodes: a noisy encoder is not batched")  # pragma: no cover
+        drawn = draw_noise(rng, s["omega"], n_reads)
+        if drawn is not None:
+            gyro_noise[:, col] = drawn
+            noisy = True
+    gyro = BatchSensor([s["omega"] for s in sensors], gyro_noise if noisy else None)
+    motor = BatchActuator([r.actuators()["torque"] for r in rigs], h)
+    motor.reset(0.0)
+    plant = BatchPendulum([r.params for r in rigs])
+    kicks = BatchKicks(
+        [Kick("omega", [t for t, _ in s.pushes], [d for _, d in s.pushes]) for s in schedules],
+        h,
+        n_steps,
+    )
+    holds = BatchHold(
+        [
+            Hold("theta", math.radians(r.hold_deg), s.hold_start, r.hold_s, "omega")
+            for r, s in zip(rigs, schedules, strict=True)
+        ],
+        h,
+        n_steps,
+    )
+    before, after = holds.schedule()
+    hold_value = holds.value
+    tick_times = np.arange(0, n_steps + 1, every) * h
+    sp_events = _setpoint_events(schedules, tick_times)
+
+    x = np.empty((2, n))
+    x[0] = [s.start_angle for s in schedules]
+    x[1] = 0.0
+    theta, omega = x[0], x[1]
+    sp = np.zeros(n)
+    u = np.zeros(n)
+    ua = motor.value
+    n_rec = n_steps // record_every + 1
+    rec_theta = np.empty((n_rec, n))
+    rec_u = np.empty((n_rec, n))
+    pinned_before: np.ndarray | None = None
+    pinned_after: np.ndarray | None = None
+    last_tick = -math.inf
+    row = 0
+    step = plant.step
+    apply = motor.apply
+    kick_events = kicks.events
+    with np.errstate(all="ignore"):
+        for k in range(n_steps + 1):
+            t = k * h
+            if k % every == 0:
+                j = k // every
+                m_theta = encoder.read(theta)
+                m_omega = gyro.read(omega)
+                change = sp_events.get(j)
+                if change is not None:
+                    sp[change[0]] = change[1]
+                dt = t - last_tick if last_tick > -math.inf else every * h
+                last_tick = t
+                u = ctrl.step(sp, m_theta, m_omega, dt)
+            if k % record_every == 0:
+                rec_theta[row] = theta
+                rec_u[row] = ua
+                row += 1
+            if k == n_steps:
+                break
+            ua = apply(u)
+            if k in kick_events:
+                kicks.apply(k, omega)
+            if k in before:
+                pinned_before = before[k]
+            if pinned_before is not None:
+                theta[pinned_before] = hold_value[pinned_before]
+                omega[pinned_before] = 0.0
+            step(x, ua, None, h)
+            if k in after:
+                pinned_after = after[k]
+            if pinned_after is not None:
+                theta[pinned_after] = hold_value[pinned_after]
+                omega[pinned_after] = 0.0
+    rec_t = np.arange(0, n_steps + 1, record_every) * h
+    finite = np.asarray(np.isfinite(rec_theta).all(axis=0) & np.isfinite(x).all(axis=0))
+    sp_of = [_setpoint_trace(s, rec_t) for s in schedules]
+    out = []
+    for col in range(n):
+        rig, index = rigs[col], indices[col]
+        if not finite[col]:
+            # a run that diverged: the scalar episode says how (it raises)
+            out.append(run_episode(controller, index, rig, gains[col]))
+            continue
+        out.append(
+            _metrics(
+                controller,
+                index,
+                rig,
+                schedules[col],
+                rec_t,
+                sp_of[col],
+                rec_theta[:, col],
+                rec_u[:, col],
+            )
+        )
+    return out
+
+
+def _setpoint_trace(sched: Schedule, t: np.ndarray) -> np.ndarray:
+    # the piecewise-constant setpoint at the recorded times (robustpid.sim.setups.steps)
+    sp = np.zeros(len(t))
+    for start, value in sched.steps:
+        sp[np.searchsorted(t, start, side="left") :] = value
+    return sp
+
+
+def run_episodes(
+    controller: str,
+    rigs: Sequence[Rig],
+    indices: Sequence[int],
+    gains: Sequence[Mapping[str, float] | None] | None = None,
+    *,
+    chunk: int = CHUNK,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run benchmark episodes together, each equal to its scalar episode.
+
+    ``result[i]`` is ``run_episode(controller, indices[i], rigs[i], gains[i])``.
+
+    Parameters
+    ----------
+    controller : str
+        One of :data:`robustpid.bench.pendulum.CONTROLLERS`.
+    rigs : sequence of Rig
+        Per episode, its rig (plant, motor, sensors, schedule settings); all share
+        ``physics_hz``, ``control_hz`` and ``episode_s``.
+    indices : sequence of int
+        Per episode, its index (its schedule and its noise seed), each >= 0.
+    gains : sequence of mapping or None, or None
+        Per episode, the settings that replace the designed ones
+        (:func:`robustpid.bench.pendulum.make_controller`); ``None``: the designs.
+    chunk : int
+        Episodes integrated together (memory grows with it), >= 1.
+    progress : callable or None
+        Called with ``(done, total)`` episodes after each chunk.
+
+    Returns
+    -------
+    list of dict
+        Per episode, the figures of :func:`robustpid.bench.pendulum.run_episode`, equal to
+        them (floats to rounding, and bit for bit where the operations are the same, which
+        they are throughout).
+
+    Raises
+    ------
+    TypeError, ValueError
+        For an unknown controller, sequences of different lengths, rigs with different rates
+        or episode lengths, a bad index or gains (as :func:`run_episode` refuses them).
+    """
+    controller = _validate.choice("controller", controller, CONTROLLERS)
+    rigs = list(_validate.sequence("rigs", rigs))
+    indices = [
+        _validate.integer(f"indices[{i}]", v, minimum=0)
+        for i, v in enumerate(_validate.sequence("indices", indices))
+    ]
+    if len(rigs) != len(indices):
+        raise ValueError(f"one rig per index: {len(rigs)} rigs, {len(indices)} indices")
+    for i, r in enumerate(rigs):
+        if not isinstance(r, Rig):
+            raise TypeError(f"rigs[{i}] must be a pendulum Rig, got {r!r}")
+    if gains is None:
+        per: list[Mapping[str, float] | None] = [None] * len(rigs)
+    else:
+        per = list(_validate.sequence("gains", gains))
+        if len(per) != len(rigs):
+            raise ValueError(f"one gains entry per episode: {len(rigs)} rigs, {len(per)} gains")
+    chunk = _validate.integer("chunk", chunk, minimum=1)
+    if not rigs:
+        return []
+    for name in ("physics_hz", "control_hz", "episode_s"):
+        _constant(name, [getattr(r, name) for r in rigs])
+    out: list[dict[str, Any]] = []
+    total = len(rigs)
+    for lo in range(0, total, chunk):
+        hi = min(lo + chunk, total)
+        out += _run_chunk(controller, rigs[lo:hi], indices[lo:hi], per[lo:hi])
+        if progress is not None:
+            progress(hi, total)
+    return out

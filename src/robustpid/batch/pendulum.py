@@ -30,9 +30,9 @@ import numpy as np
 
 from robustpid import _validate
 from robustpid.analysis import integral_errors
+from robustpid.analysis.samples import HOLD_SLACK_S
 from robustpid.batch.parts import BatchActuator, BatchHold, BatchKicks, BatchSensor, draw_noise
 from robustpid.batch.plants import BatchPendulum
-from robustpid.bench.metrics import max_overshoot_deg, oscillation_incidents, stabilization_times
 from robustpid.bench.pendulum import (
     CONTROLLERS,
     Schedule,
@@ -51,6 +51,9 @@ __all__ = ["CHUNK", "run_episodes"]
 CHUNK = 512
 
 _TWO_PI = 2.0 * math.pi
+
+#: The stabilization band of robustpid.bench.metrics.stabilization_times [rad].
+BAND = math.radians(1.0)
 
 
 def _bound(value: float | None, default: float) -> float:
@@ -226,6 +229,118 @@ def _setpoint_events(
     }
 
 
+def _segment_stop(events: list[float], k: int, end: float | None, cuts: list[float]) -> float:
+    # where event k's window ends (robustpid.analysis.samples.event_windows): the next event,
+    # the next cut after it or the end, whichever comes first
+    e = events[k]
+    stop = events[k + 1] if k + 1 < len(events) else math.inf
+    if end is not None:
+        stop = min(stop, end)
+    later = [c for c in cuts if c > e]
+    if later:
+        stop = min(stop, *later)
+    return stop
+
+
+def _stabilization_times(
+    t: np.ndarray,
+    inside: np.ndarray,
+    runs: tuple[np.ndarray, np.ndarray],
+    events: list[float],
+    end: float | None,
+    cuts: list[float],
+    hold: float = 0.5,
+) -> list[float]:
+    # robustpid.bench.metrics.stabilization_times with its band and hold, by runs of samples
+    # inside the band instead of sample by sample: per event, the first run (clipped to the
+    # event's window, its end sample included) whose last sample is ``hold`` (less the slack)
+    # after its first; tests/test_batch_sim.py pins it against the definition
+    starts, stops = runs
+    need = hold - HOLD_SLACK_S
+    ev = sorted(events)
+    out = []
+    for k, e in enumerate(ev):
+        stop = _segment_stop(ev, k, end, cuts)
+        lo = int(np.searchsorted(t, e, side="left"))
+        hi = max(lo, int(np.searchsorted(t, stop, side="right")))
+        value = math.inf
+        if lo < hi:
+            first = int(np.searchsorted(stops, lo, side="right"))  # runs ending after lo
+            last = int(np.searchsorted(starts, hi, side="left"))  # runs starting before hi
+            if first < last:
+                s = np.maximum(starts[first:last], lo)
+                f = np.minimum(stops[first:last], hi) - 1
+                ok = np.flatnonzero(t[f] - t[s] >= need)
+                if len(ok):
+                    value = float(t[s[ok[0]]]) - e
+        out.append(value)
+    return out
+
+
+def _runs(inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    # the stretches of consecutive True: (first indices, one past the last indices)
+    edges = np.diff(inside.astype(np.int8), prepend=0, append=0)
+    return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+
+
+def _max_overshoot_deg(
+    t: np.ndarray, e: np.ndarray, events: list[float], cuts: list[float]
+) -> float:
+    # robustpid.bench.metrics.max_overshoot_deg, each event's segment found by bisection
+    ev = sorted(events)
+    end = float(t[-1])
+    worst = 0.0
+    for k, start in enumerate(ev):
+        stop = _segment_stop(ev, k, end, cuts)
+        lo = int(np.searchsorted(t, start, side="left"))
+        hi = int(np.searchsorted(t, stop, side="left"))
+        seg = e[lo:hi]
+        value = 0.0
+        if len(seg):
+            peak = int(np.argmax(np.abs(seg)))
+            sign0 = np.sign(seg[peak])
+            if sign0 != 0:
+                crossed = np.flatnonzero(np.sign(seg[peak:]) == -sign0)
+                if len(crossed):
+                    value = float(np.max(-sign0 * seg[peak + crossed[0] :]))
+        worst = max(worst, value)
+    return math.degrees(worst)
+
+
+def _oscillation_incidents(
+    t: np.ndarray,
+    e: np.ndarray,
+    u: np.ndarray,
+    limit: float,
+    window: float = 1.0,
+    amplitude: float = math.radians(2.0),
+    crossings: int = 4,
+) -> int:
+    # robustpid.bench.metrics.oscillation_incidents: per window, the hysteresis crossings are
+    # the sign changes between consecutive samples beyond +-amplitude
+    if len(t) < 2:
+        return 0
+    side = np.where(e >= amplitude, 1, np.where(e <= -amplitude, -1, 0)).astype(np.int8)
+    t0 = float(t[0])
+    n_windows = math.floor((float(t[-1]) - t0) / window + 1e-9)
+    top, bottom = 0.99 * limit, -0.99 * limit
+    count = 0
+    for w in range(n_windows):
+        lo = int(np.searchsorted(t, t0 + w * window, side="left"))
+        hi = int(np.searchsorted(t, t0 + (w + 1) * window, side="left"))
+        if hi <= lo:
+            continue
+        seg_u = u[lo:hi]
+        if seg_u.max() >= top and seg_u.min() <= bottom:
+            count += 1
+            continue
+        s = side[lo:hi]
+        s = s[s != 0]
+        if int(np.count_nonzero(s[1:] != s[:-1])) >= crossings:
+            count += 1
+    return count
+
+
 def _metrics(
     controller: str,
     index: int,
@@ -245,10 +360,14 @@ def _metrics(
     events = [s for s, _ in sched.steps] + [s for s, _ in sched.pushes]
     cuts = [sched.hold_start]
     before = [ev for ev in events if ev < end]
-    stab = stabilization_times(t, e, before, end=end, cuts=cuts)
+    inside = np.abs(e) <= BAND
+    runs = _runs(inside)
+    stab = _stabilization_times(t, inside, runs, before, end, cuts)
     stab += [math.inf] * (len(events) - len(before))
     release = sched.hold_start + rig.hold_s
-    recovery = stabilization_times(t, e, [release], end=end)[0] if release < end else math.inf
+    recovery = (
+        _stabilization_times(t, inside, runs, [release], end, [])[0] if release < end else math.inf
+    )
     dt = 1.0 / rig.control_hz
     return {
         "controller": controller,
@@ -256,8 +375,8 @@ def _metrics(
         "fell": fall is not None,
         "stabilization_time_s": float(np.median(stab)) if stab else math.nan,
         "release_recovery_s": recovery,
-        "max_overshoot_deg": max_overshoot_deg(t, e, before, cuts),
-        "oscillation_incidents": oscillation_incidents(t, e, u, rig.torque_limit),
+        "max_overshoot_deg": _max_overshoot_deg(t, e, before, cuts),
+        "oscillation_incidents": _oscillation_incidents(t, e, u, rig.torque_limit),
         "iae": integral_errors(e, dt=dt).iae if fall is None else math.inf,
         "effort": integral_errors(u, dt=dt).iae,
         "saturated_share": float(np.mean(np.abs(u) >= 0.99 * rig.torque_limit)),

@@ -187,18 +187,17 @@ class BatchSensor:
         i = self._i
         if self._noise is not None:
             np.add(v, self._noise[i], out=v)
-        else:
-            np.add(v, 0.0, out=v)
+        # (without noise the scalar sensor adds 0.0, which changes only the sign of a zero)
         self._i = i + 1
         if self._any_res:
             q = self._q
             np.divide(v, self._res, out=q)
-            with np.errstate(invalid="ignore"):
-                ok = (q - q) == 0.0
-            if self._all_res and ok.all():
+            # a non-finite q is left as it was by the scalar sensor; rounding and scaling it
+            # gives it back unchanged (NaN stays NaN, inf stays inf)
+            if self._all_res:
                 np.multiply(np.round(q, out=q), self._res, out=v)
             else:
-                v[:] = np.where(self._has_res & ok, np.round(q) * self._res, v)
+                v[:] = np.where(self._has_res, np.round(q) * self._res, v)
         if self._max_delay:
             # the reading of delay samples ago (the first one until there is such)
             if self._line is None:

@@ -94,6 +94,7 @@ class _PIDs:
         self.sat_dir = np.zeros(n)
         self.prev_m: np.ndarray | None = None
         self.prev_sp = np.zeros(n)
+        self.need_sat = False  # whether sat is kept (a cascade's inner level passes it out)
 
     def _alpha(self, dt: float) -> np.ndarray:
         a = self._alphas.get(dt)
@@ -126,16 +127,18 @@ class _PIDs:
             if sd.any():
                 di = np.where(((sd > 0) & (di > 0.0)) | ((sd < 0) & (di < 0.0)), 0.0, di)
             grown = integral + di
-            top = hi - rest
-            bottom = lo - rest
-            up = np.where(grown <= top, grown, np.where(top > integral, top, integral))
-            down = np.where(grown >= bottom, grown, np.where(bottom < integral, bottom, integral))
-            integral = np.where(di > 0.0, up, np.where(di < 0.0, down, integral))
+            # di > 0: up to the headroom hi - rest, never below where it was; di < 0: down to
+            # lo - rest; di == 0 leaves grown == integral, which the first form keeps
+            top, bottom = hi - rest, lo - rest
+            up = np.where(grown <= top, grown, np.maximum(integral, top))
+            down = np.where(grown >= bottom, grown, np.minimum(integral, bottom))
+            integral = np.where(di < 0.0, down, up)
         else:
             integral = integral + self.ki * error * dt
         unsat = rest + integral
         out = np.minimum(np.maximum(unsat, lo), hi)
-        self.sat = np.where(unsat > hi, 1.0, np.where(unsat < lo, -1.0, 0.0))
+        if self.need_sat:
+            self.sat = np.where(unsat > hi, 1.0, np.where(unsat < lo, -1.0, 0.0))
         self.integral = integral
         self.prev_m = m.copy()
         self.prev_sp = sp.copy()
@@ -166,6 +169,7 @@ class _CascadeLoop(_Loop):
                 raise ValueError("not the benchmark's cascade")  # pragma: no cover
         self.angle = _PIDs([lp.cascade.levels[0].pid for lp in loops])
         self.rate = _PIDs([lp.cascade.levels[1].pid for lp in loops])
+        self.rate.need_sat = True
 
     def step(self, sp: np.ndarray, theta: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
         rate_sp = self.angle.update(sp, theta, dt)
@@ -512,7 +516,9 @@ def _run_chunk(
                 omega[pinned_after] = 0.0
     rec_t = np.arange(0, n_steps + 1, record_every) * h
     finite = np.asarray(np.isfinite(rec_theta).all(axis=0) & np.isfinite(x).all(axis=0))
-    sp_of = [_setpoint_trace(s, rec_t) for s in schedules]
+    # one episode's trace per row (contiguous for its metrics)
+    theta_of, applied_of = rec_theta.T.copy(), rec_u.T.copy()
+    del rec_theta, rec_u
     out = []
     for col in range(n):
         rig, index = rigs[col], indices[col]
@@ -527,9 +533,9 @@ def _run_chunk(
                 rig,
                 schedules[col],
                 rec_t,
-                sp_of[col],
-                rec_theta[:, col],
-                rec_u[:, col],
+                _setpoint_trace(schedules[col], rec_t),
+                theta_of[col],
+                applied_of[col],
             )
         )
     return out

@@ -220,3 +220,17 @@ def test_the_vectorised_metrics_equal_the_definitions(seed: int) -> None:
         == 7
         == (metrics.oscillation_incidents(t, wobble, u * 0, 1.0))
     )
+
+
+def test_noise_drawn_in_blocks_is_the_noise_drawn_at_once() -> None:
+    from robustpid.batch.parts import NoiseBlocks
+
+    sensors = [Sensor(noise_std=0.3), Sensor(), Sensor(noise_std=0.05)]
+    reads = 50
+    blocks = NoiseBlocks([np.random.default_rng(s) for s in (4, 5, 6)], [0.3, 0.0, 0.05], reads, 7)
+    pairs = zip((4, 5, 6), sensors, strict=True)
+    want = [draw_noise(np.random.default_rng(s), sn, reads) for s, sn in pairs]
+    got = np.array([blocks.row(i).copy() for i in range(reads)])
+    assert want[1] is None and not got[:, 1].any()
+    assert got[:, 0].tolist() == want[0].tolist()  # type: ignore[union-attr]
+    assert got[:, 2].tolist() == want[2].tolist()  # type: ignore[union-attr]

@@ -18,7 +18,7 @@ import numpy as np
 
 from robustpid.sim.parts import Actuator, Hold, Kick, Sensor
 
-__all__ = ["BatchActuator", "BatchHold", "BatchKicks", "BatchSensor", "draw_noise"]
+__all__ = ["BatchActuator", "BatchHold", "BatchKicks", "BatchSensor", "NoiseBlocks", "draw_noise"]
 
 
 def _parts(name: str, parts: Sequence[object], kind: type) -> list[object]:
@@ -137,6 +137,62 @@ def draw_noise(rng: np.random.Generator, sensor: Sensor, n_reads: int) -> np.nda
     return rng.standard_normal(n_reads) * sensor.noise_std
 
 
+class NoiseBlocks:
+    """The noise of N sensors for a run, drawn block by block from each episode's generator.
+
+    Episode ``j``'s column is ``rngs[j].standard_normal(n_reads) * stds[j]`` (as
+    :meth:`robustpid.sim.Sensor.reset` draws it: a generator's normals drawn in blocks are the
+    same numbers as drawn in one go), zero for an episode whose sensor has no noise (which
+    draws nothing), but only ``block`` reads are held at a time: memory ``block x N``.
+
+    Parameters
+    ----------
+    rngs : sequence of numpy.random.Generator
+        Per episode, its generator, positioned where the scalar simulator draws this sensor.
+    stds : sequence of float
+        Per episode, the sensor's noise standard deviation (0: no noise, no draw).
+    n_reads : int
+        Most readings of the run (the draw of each generator).
+    block : int
+        Reads per block, >= 1.
+    """
+
+    def __init__(
+        self,
+        rngs: Sequence[np.random.Generator],
+        stds: Sequence[float],
+        n_reads: int,
+        block: int = 1024,
+    ) -> None:
+        if len(rngs) != len(stds):
+            raise ValueError("NoiseBlocks: one generator per standard deviation")
+        self._rngs = list(rngs)
+        self._stds = [float(s) for s in stds]
+        self.n_reads = n_reads
+        self.block = max(1, int(block))
+        self._start = -self.block
+        self._rows = np.zeros((self.block, len(self._rngs)))
+
+    def row(self, i: int) -> np.ndarray:
+        """The noise of read ``i`` of every episode, ``(N,)``.
+
+        Parameters
+        ----------
+        i : int
+            The read, counted from 0; reads come in increasing order.
+        """
+        off = i - self._start
+        if off >= self.block:
+            self._start = start = i - i % self.block
+            size = min(self.block, self.n_reads - start)
+            rows = self._rows
+            for col, (rng, std) in enumerate(zip(self._rngs, self._stds, strict=True)):
+                if std:
+                    rows[:size, col] = rng.standard_normal(size) * std
+            off = i - start
+        return self._rows[off]
+
+
 class BatchSensor:
     """N sensor channels (:class:`robustpid.sim.Sensor`): bias, noise, quantisation, latency.
 
@@ -144,15 +200,19 @@ class BatchSensor:
     ----------
     sensors : sequence of Sensor
         One per episode (their settings are read).
-    noise : numpy.ndarray or None
-        The noise of each read, ``(n_reads, N)`` (:func:`draw_noise` per episode, zero for
-        those without), or ``None`` when no episode's sensor is noisy.
+    noise : numpy.ndarray, NoiseBlocks or None
+        The noise of each read: ``(n_reads, N)`` (:func:`draw_noise` per episode, zero for
+        those without) or drawn block by block (:class:`NoiseBlocks`); ``None`` when no
+        episode's sensor is noisy.
+
+    The reading of :meth:`read` is written into one of two buffers in turn, so the reading
+    before it stays valid (a controller may keep it as its previous measurement).
 
     Sensors sampling at their own rate (``rate_hz``) are not supported here (``ValueError``):
     every read is a sample, as for the rigs' sensors.
     """
 
-    def __init__(self, sensors: Sequence[Sensor], noise: np.ndarray | None) -> None:
+    def __init__(self, sensors: Sequence[Sensor], noise: np.ndarray | NoiseBlocks | None) -> None:
         sens: list[Sensor] = _parts("sensors", sensors, Sensor)  # type: ignore[assignment]
         if any(s.rate_hz is not None for s in sens):
             raise ValueError("BatchSensor: sensors with their own rate_hz are not batched")
@@ -168,25 +228,26 @@ class BatchSensor:
         self._noise = noise
         self._i = 0
         self._line: np.ndarray | None = None
-        self._v = np.empty(self.n)
+        self._bufs = (np.empty(self.n), np.empty(self.n))
         self._q = np.empty(self.n)
         self._cols = np.arange(self.n)
 
     def read(self, true_value: np.ndarray) -> np.ndarray:
         """The readings of the signals whose true values are ``true_value`` (``(N,)``).
 
-        Returns an array that the next read overwrites.
+        Returns an array that the read after next overwrites.
 
         Parameters
         ----------
         true_value : numpy.ndarray
             The true values [signal units], ``(N,)``.
         """
-        v = self._v
-        np.add(true_value, self._bias, out=v)
         i = self._i
-        if self._noise is not None:
-            np.add(v, self._noise[i], out=v)
+        v = self._bufs[i % 2]
+        np.add(true_value, self._bias, out=v)
+        noise = self._noise
+        if noise is not None:
+            np.add(v, noise.row(i) if isinstance(noise, NoiseBlocks) else noise[i], out=v)
         # (without noise the scalar sensor adds 0.0, which changes only the sign of a zero)
         self._i = i + 1
         if self._any_res:

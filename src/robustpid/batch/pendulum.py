@@ -31,7 +31,7 @@ import numpy as np
 from robustpid import _validate
 from robustpid.analysis import integral_errors
 from robustpid.analysis.samples import HOLD_SLACK_S
-from robustpid.batch.parts import BatchActuator, BatchHold, BatchKicks, BatchSensor, draw_noise
+from robustpid.batch.parts import BatchActuator, BatchHold, BatchKicks, BatchSensor, NoiseBlocks
 from robustpid.batch.plants import BatchPendulum
 from robustpid.bench.pendulum import (
     CONTROLLERS,
@@ -140,8 +140,9 @@ class _PIDs:
         if self.need_sat:
             self.sat = np.where(unsat > hi, 1.0, np.where(unsat < lo, -1.0, 0.0))
         self.integral = integral
-        self.prev_m = m.copy()
-        self.prev_sp = sp.copy()
+        # (the caller hands in arrays it does not change afterwards)
+        self.prev_m = m
+        self.prev_sp = sp
         self.ds = ds
         return out
 
@@ -432,17 +433,13 @@ def _run_chunk(
     # the encoder draws nothing, the gyro its noise; the pushes and the obstacle draw nothing)
     sensors = [r.sensors() for r in rigs]
     encoder = BatchSensor([s["theta"] for s in sensors], None)
-    gyro_noise = np.zeros((n_reads, n))
-    noisy = False
-    for col, (s, seed) in enumerate(zip(sensors, indices, strict=True)):
-        rng = np.random.default_rng(seed)
+    for s in sensors:
         if s["theta"].noise_std:
             raise ValueError("run_episodes: a noisy encoder is not batched")  # pragma: no cover
-        drawn = draw_noise(rng, s["omega"], n_reads)
-        if drawn is not None:
-            gyro_noise[:, col] = drawn
-            noisy = True
-    gyro = BatchSensor([s["omega"] for s in sensors], gyro_noise if noisy else None)
+    rngs = [np.random.default_rng(seed) for seed in indices]
+    stds = [s["omega"].noise_std for s in sensors]
+    noise = NoiseBlocks(rngs, stds, n_reads) if any(stds) else None
+    gyro = BatchSensor([s["omega"] for s in sensors], noise)
     motor = BatchActuator([r.actuators()["torque"] for r in rigs], h)
     motor.reset(0.0)
     plant = BatchPendulum([r.params for r in rigs])
@@ -490,6 +487,7 @@ def _run_chunk(
                 m_omega = gyro.read(omega)
                 change = sp_events.get(j)
                 if change is not None:
+                    sp = sp.copy()  # the controllers keep the last one
                     sp[change[0]] = change[1]
                 dt = t - last_tick if last_tick > -math.inf else every * h
                 last_tick = t
@@ -516,9 +514,6 @@ def _run_chunk(
                 omega[pinned_after] = 0.0
     rec_t = np.arange(0, n_steps + 1, record_every) * h
     finite = np.asarray(np.isfinite(rec_theta).all(axis=0) & np.isfinite(x).all(axis=0))
-    # one episode's trace per row (contiguous for its metrics)
-    theta_of, applied_of = rec_theta.T.copy(), rec_u.T.copy()
-    del rec_theta, rec_u
     out = []
     for col in range(n):
         rig, index = rigs[col], indices[col]
@@ -534,8 +529,8 @@ def _run_chunk(
                 schedules[col],
                 rec_t,
                 _setpoint_trace(schedules[col], rec_t),
-                theta_of[col],
-                applied_of[col],
+                np.ascontiguousarray(rec_theta[:, col]),
+                np.ascontiguousarray(rec_u[:, col]),
             )
         )
     return out

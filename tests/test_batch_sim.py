@@ -234,3 +234,72 @@ def test_noise_drawn_in_blocks_is_the_noise_drawn_at_once() -> None:
     assert want[1] is None and not got[:, 1].any()
     assert got[:, 0].tolist() == want[0].tolist()  # type: ignore[union-attr]
     assert got[:, 2].tolist() == want[2].tolist()  # type: ignore[union-attr]
+
+
+def _scalar_columns(
+    plants: list[Any], x: np.ndarray, u: np.ndarray, w: np.ndarray, h: float
+) -> tuple[np.ndarray, np.ndarray]:
+    deriv, stepped = [], []
+    for col, p in enumerate(plants):
+        xs = x[:, col].tolist()
+        us, ws = u[:, col].tolist(), w[:, col].tolist()
+        deriv.append(p.derivatives(0.0, xs, us, ws))
+        p.step(0.0, xs, us, ws, h)
+        p.post_step(xs)
+        stepped.append(xs)
+    return np.array(deriv).T, np.array(stepped).T
+
+
+def _random_plants(kind: str, rng: np.random.Generator, n: int) -> tuple[list[Any], Any, int]:
+    from robustpid import plants as rp
+    from robustpid.batch import plants as bpl
+
+    if kind == "cartpole":
+        ps = [
+            rp.CartPoleParams(cart_mass=a, pole_mass=b, cart_friction=c)
+            for a, b, c in zip(
+                rng.uniform(0.5, 2, n),
+                rng.uniform(0.05, 0.5, n),
+                rng.uniform(0, 0.3, n),
+                strict=True,
+            )
+        ]
+        return [rp.CartPole(p) for p in ps], bpl.BatchCartPole(ps), 2
+    if kind == "altitude":
+        ps = [
+            rp.AltitudeParams(mass=a, drag=b)
+            for a, b in zip(rng.uniform(0.02, 0.05, n), rng.uniform(0, 0.1, n), strict=True)
+        ]
+        return [rp.Altitude(p) for p in ps], bpl.BatchAltitude(ps), 1
+    inductance = None if kind == "dc_motor" else 1e-3
+    ps = [
+        rp.DCMotorParams(k=a, resistance=b, inductance=inductance)
+        for a, b in zip(rng.uniform(0.01, 0.05, n), rng.uniform(1, 8, n), strict=True)
+    ]
+    return [rp.DCMotor(p) for p in ps], bpl.BatchDCMotor(ps), 1
+
+
+@pytest.mark.parametrize("kind", ["cartpole", "altitude", "dc_motor", "dc_motor_electrical"])
+def test_the_batched_plants_step_as_the_scalar_ones(kind: str) -> None:
+    rng = np.random.default_rng(3)
+    n = 7
+    scalar, batch, n_w = _random_plants(kind, rng, n)
+    nx = len(scalar[0].state_names)
+    x = rng.uniform(-2, 2, (nx, n))
+    if kind == "altitude":
+        x[0, :3] = [-0.01, 1e-6, 0.0]  # the ground: below it, and just above it
+        x[1, :3] = [-1.0, -5.0, -0.1]
+    u = rng.uniform(-1, 1, (1, n))
+    w = rng.uniform(-0.5, 0.5, (n_w, n))
+    h = 1e-3
+    want_d, want_x = _scalar_columns(scalar, x, u, w, h)
+    got_d = batch.derivatives(x, u, w)
+    assert got_d.ravel().tolist() == pytest.approx(want_d.ravel().tolist(), rel=1e-12, abs=1e-15)
+    if kind.startswith("dc_motor"):
+        want_y = [p.outputs(0.0, x[:, c].tolist(), u[:, c].tolist()) for c, p in enumerate(scalar)]
+        got_y = batch.outputs(x, u).T.ravel().tolist()
+        assert got_y == pytest.approx(np.ravel(want_y).tolist(), rel=1e-12, abs=1e-15)
+    batch.step(x, u, w, h)
+    assert x.ravel().tolist() == pytest.approx(want_x.ravel().tolist(), rel=1e-12, abs=1e-15)
+    if kind == "altitude":
+        assert want_x[0, 0] == 0.0 and x[0, 0] == 0.0

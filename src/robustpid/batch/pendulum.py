@@ -9,10 +9,13 @@ the same random draws, so its result equals :func:`robustpid.bench.pendulum.run_
 same controller, index, rig and gains (``tests/test_batch_sim.py`` pins it).
 
 Episodes run in chunks of ``chunk``: memory grows with the chunk, not with the whole call. Per
-episode of a chunk the run holds the gyro's noise, drawn up front as the scalar simulator draws
-it (one float per control tick), and the recorded angle and applied torque (two floats per
-control tick), from which the episode's metrics are computed as :func:`run_episode` computes
-them (with :mod:`robustpid.bench.metrics` and :mod:`robustpid.analysis`).
+episode of a chunk the run holds the recorded angle and applied torque (two floats per control
+tick), from which the episode's metrics are computed as :func:`run_episode` computes them, and a
+block of the gyro's noise: the scalar simulator draws an episode's noise up front, this draws
+the same numbers from the same generator block by block. The metrics with a loop over samples
+in their definitions (stabilization, overshoot, oscillation incidents) are computed here by
+bisection and runs of samples (the same figures, pinned against :mod:`robustpid.bench.metrics`
+in the tests); the sums come from :mod:`robustpid.analysis` itself.
 
 The controllers' laws here are private vectorised copies of the few operations the five
 benchmark controllers run (a PID with clamp or no anti-windup, derivative on the measurement or
@@ -47,7 +50,8 @@ from robustpid.sim.rigs import Rig
 
 __all__ = ["CHUNK", "run_episodes"]
 
-#: Episodes integrated together by default (memory: about 24 bytes per control tick each).
+#: Episodes integrated together by default (memory per episode: the recorded angle and torque,
+#: 16 bytes per control tick, 480 kB for a 30 s episode, and 8 kB of gyro noise).
 CHUNK = 512
 
 _TWO_PI = 2.0 * math.pi

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from robustpid.analysis import integral_errors
 from robustpid.batch.parts import BatchActuator, BatchHold, BatchKicks, BatchSensor, draw_noise
 from robustpid.batch.pendulum import run_episodes
 from robustpid.batch.plants import BatchPendulum
@@ -213,6 +214,14 @@ def test_the_vectorised_metrics_equal_the_definitions(seed: int) -> None:
     for limit in (1.0, 0.5):
         want = metrics.oscillation_incidents(t, e, u, limit)
         assert bp._oscillation_incidents(t, e, u, limit) == want
+    gap = t.copy()
+    gap[4000:] += 1.5  # a window without samples
+    for limit in (1.0, 0.5):
+        want = metrics.oscillation_incidents(gap, e, u, limit)
+        assert bp._oscillation_incidents(gap, e, u, limit) == want
+    for x in (e, u):
+        got_i, want_i = bp._iae(x, 1e-3), integral_errors(x, dt=1e-3).iae
+        assert got_i == want_i or (math.isnan(got_i) and math.isnan(want_i))
     amp = math.radians(2.0)
     wobble = np.where(np.arange(n) % 50 < 25, 2 * amp, -2 * amp)
     assert (

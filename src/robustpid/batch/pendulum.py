@@ -15,7 +15,7 @@ block of the gyro's noise: the scalar simulator draws an episode's noise up fron
 the same numbers from the same generator block by block. The metrics with a loop over samples
 in their definitions (stabilization, overshoot, oscillation incidents) are computed here by
 bisection and runs of samples (the same figures, pinned against :mod:`robustpid.bench.metrics`
-in the tests); the sums come from :mod:`robustpid.analysis` itself.
+in the tests), and so are the integrals of :func:`robustpid.analysis.integral_errors`.
 
 The controllers' laws here are private vectorised copies of the few operations the five
 benchmark controllers run (a PID with clamp or no anti-windup, derivative on the measurement or
@@ -32,7 +32,6 @@ from typing import Any
 import numpy as np
 
 from robustpid import _validate
-from robustpid.analysis import integral_errors
 from robustpid.analysis.samples import HOLD_SLACK_S
 from robustpid.batch.parts import BatchActuator, BatchHold, BatchKicks, BatchSensor, NoiseBlocks
 from robustpid.batch.plants import BatchPendulum
@@ -329,25 +328,38 @@ def _oscillation_incidents(
     # the sign changes between consecutive samples beyond +-amplitude
     if len(t) < 2:
         return 0
-    side = np.where(e >= amplitude, 1, np.where(e <= -amplitude, -1, 0)).astype(np.int8)
     t0 = float(t[0])
     n_windows = math.floor((float(t[-1]) - t0) / window + 1e-9)
+    if n_windows <= 0:
+        return 0
+    # window w holds the samples with t0 + w window <= t < t0 + (w + 1) window
+    edges = np.searchsorted(t, [t0 + w * window for w in range(n_windows + 1)], side="left")
+    stop = int(edges[-1])
+    sizes = np.diff(edges)
+    full = sizes > 0
+    if not full.any():
+        return 0
+    starts = edges[:-1][full]
+    # the command at both limits within a window
     top, bottom = 0.99 * limit, -0.99 * limit
-    count = 0
-    for w in range(n_windows):
-        lo = int(np.searchsorted(t, t0 + w * window, side="left"))
-        hi = int(np.searchsorted(t, t0 + (w + 1) * window, side="left"))
-        if hi <= lo:
-            continue
-        seg_u = u[lo:hi]
-        if seg_u.max() >= top and seg_u.min() <= bottom:
-            count += 1
-            continue
-        s = side[lo:hi]
-        s = s[s != 0]
-        if int(np.count_nonzero(s[1:] != s[:-1])) >= crossings:
-            count += 1
-    return count
+    both = (np.maximum.reduceat(u[:stop], starts) >= top) & (
+        np.minimum.reduceat(u[:stop], starts) <= bottom
+    )
+    # the hysteresis crossings: sign changes between consecutive samples beyond +-amplitude,
+    # both in the same window
+    e = e[:stop]
+    side = np.where(e >= amplitude, 1, np.where(e <= -amplitude, -1, 0)).astype(np.int8)
+    beyond = np.flatnonzero(side)
+    signs = side[beyond]
+    window_of = np.repeat(np.arange(n_windows), sizes)[beyond]
+    change = (signs[1:] != signs[:-1]) & (window_of[1:] == window_of[:-1])
+    counts = np.bincount(window_of[1:][change], minlength=n_windows)[full]
+    return int(np.count_nonzero(both | (counts >= crossings)))
+
+
+def _iae(x: np.ndarray, dt: float) -> float:
+    # robustpid.analysis.integral_errors(x, dt=dt).iae: the rectangle rule's sum of |x| times dt
+    return float(np.sum(np.abs(x)) * dt)
 
 
 def _metrics(
@@ -386,8 +398,8 @@ def _metrics(
         "release_recovery_s": recovery,
         "max_overshoot_deg": _max_overshoot_deg(t, e, before, cuts),
         "oscillation_incidents": _oscillation_incidents(t, e, u, rig.torque_limit),
-        "iae": integral_errors(e, dt=dt).iae if fall is None else math.inf,
-        "effort": integral_errors(u, dt=dt).iae,
+        "iae": _iae(e, dt) if fall is None else math.inf,
+        "effort": _iae(u, dt),
         "saturated_share": float(np.mean(np.abs(u) >= 0.99 * rig.torque_limit)),
     }
 

@@ -162,7 +162,7 @@ class NoiseBlocks:
         rngs: Sequence[np.random.Generator],
         stds: Sequence[float],
         n_reads: int,
-        block: int = 1024,
+        block: int = 4096,
     ) -> None:
         if len(rngs) != len(stds):
             raise ValueError("NoiseBlocks: one generator per standard deviation")

@@ -50,7 +50,7 @@ from robustpid.sim.rigs import Rig
 __all__ = ["CHUNK", "run_episodes"]
 
 #: Episodes integrated together by default (memory per episode: the recorded angle and torque,
-#: 16 bytes per control tick, 480 kB for a 30 s episode, and 8 kB of gyro noise).
+#: 16 bytes per control tick, 480 kB for a 30 s episode, and 32 kB of gyro noise).
 CHUNK = 512
 
 _TWO_PI = 2.0 * math.pi

@@ -52,6 +52,7 @@ def test_each_batched_episode_equals_its_scalar_episode(controller: str) -> None
         _same(batch, run_episode(controller, index, rig))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("controller", CONTROLLERS)
 def test_a_full_episode_equals_the_scalar_one(controller: str) -> None:
     # episode 3: the textbook PID falls in it (the fall time cuts the trace)

@@ -313,3 +313,26 @@ def test_the_batched_plants_step_as_the_scalar_ones(kind: str) -> None:
     assert x.ravel().tolist() == pytest.approx(want_x.ravel().tolist(), rel=1e-12, abs=1e-15)
     if kind == "altitude":
         assert want_x[0, 0] == 0.0 and x[0, 0] == 0.0
+
+
+def test_an_episode_whose_state_turns_non_finite_is_the_scalar_episode(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # a column that turns NaN is run by the scalar simulator (which says how it diverged; here
+    # it does not diverge, so its figures are the scalar episode's); the others stay batched
+    from robustpid.batch import plants as bpl
+
+    step = bpl.BatchPendulum.step
+    calls = []
+
+    def broken(self: Any, x: np.ndarray, u: np.ndarray, w: Any, h: float) -> None:
+        step(self, x, u, w, h)
+        calls.append(1)
+        if len(calls) == 100:
+            x[1, 1] = math.nan
+
+    monkeypatch.setattr(bpl.BatchPendulum, "step", broken)
+    rig = dataclasses.replace(RIG, episode_s=3.0)
+    got = run_episodes("anti_windup", [rig, rig], [4, 6])
+    for index, batch in zip((4, 6), got, strict=True):
+        _same(batch, run_episode("anti_windup", index, rig))

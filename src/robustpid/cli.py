@@ -449,6 +449,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="where the PNGs go ('' for none)",
     )
     bench.set_defaults(func=_cmd_bench)
+
+    from robustpid.sweep.command import register as register_sweep
+
+    register_sweep(sub)
     return parser
 
 

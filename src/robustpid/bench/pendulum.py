@@ -40,19 +40,11 @@ reported as the median over episodes with a 95 % bootstrap interval of the media
 
 from __future__ import annotations
 
-import ctypes
 import math
-import multiprocessing
 import os
-import signal
-import sys
-import threading
-import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Future
 from dataclasses import asdict, dataclass
-from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -65,6 +57,7 @@ from robustpid.bench.metrics import (
     oscillation_incidents,
     stabilization_times,
 )
+from robustpid.bench.pool import worker_pool
 from robustpid.controllers import LQRController, pendulum_cascade
 from robustpid.pid import PID
 from robustpid.sim import (
@@ -364,80 +357,6 @@ def _ceiling_task(args: tuple[str, int, int, Rig]) -> tuple[str, float]:
     return name, push_ceiling(name, episodes, iterations, rig)
 
 
-def _worker_init(parent: int | None) -> None:
-    # A worker leaves Ctrl-C to the parent (a terminal sends SIGINT to the whole process group:
-    # the parent cancels the queue and stops the workers) and dies at once on SIGTERM, whatever
-    # handlers it inherited from the parent through fork.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    # On Linux it also gets SIGTERM when the parent dies without stopping it (SIGKILL, a crash).
-    if sys.platform.startswith("linux"):
-        try:
-            libc = ctypes.CDLL(None, use_errno=True)
-            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-        except (OSError, AttributeError):  # pragma: no cover - no C library to ask
-            return
-        if parent is not None and os.getppid() != parent:  # it died before prctl: nobody waits
-            os._exit(1)
-
-
-@contextmanager
-def _signals_held() -> Iterator[None]:
-    # SIGINT and SIGTERM wait until the block is done (then they are raised again): stopping the
-    # workers must not itself be interrupted, or they would outlive the process.
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    held: list[int] = []
-
-    def hold(signum: int, frame: FrameType | None) -> None:
-        held.append(signum)
-
-    old = {num: signal.signal(num, hold) for num in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for num, handler in old.items():
-            signal.signal(num, handler)
-        if held:
-            signal.raise_signal(held[0])
-
-
-#: prctl(2) option: the signal a process receives when its parent dies.
-_PR_SET_PDEATHSIG = 1
-
-#: How long stopped workers get to exit after SIGTERM before they are killed [s].
-STOP_GRACE_S = 0.5
-_REAP_S = 5.0  # [s] the longest wait for a killed worker to be reaped
-
-
-def _stop_workers(pool: ProcessPoolExecutor, older: set[Any]) -> None:
-    """Cancel the queued tasks and end every worker process now (SIGTERM, then SIGKILL).
-
-    ``older``: the child processes that existed before the pool; every other child is one of
-    its workers, also one the executor started where this did not look (a full test run once
-    left one that ``pool._processes`` did not list).
-    """
-    with _signals_held():
-        # the processes, before shutdown() forgets them (Python 3.14 has terminate_workers())
-        processes = list((getattr(pool, "_processes", None) or {}).values())
-        for proc in processes:
-            if proc.is_alive():
-                proc.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in multiprocessing.active_children():
-            if proc not in older and proc not in processes:
-                proc.terminate()
-                processes.append(proc)
-        deadline = time.monotonic() + STOP_GRACE_S
-        for proc in processes:
-            proc.join(max(0.0, deadline - time.monotonic()))
-        for proc in processes:
-            if proc.is_alive():
-                proc.kill()  # cannot be ignored: the wait is only for the kernel to reap it,
-                proc.join(_REAP_S)  # which a loaded machine may take longer than the grace to do
-
-
 def run_benchmark(
     episodes: int = 50,
     *,
@@ -485,15 +404,7 @@ def run_benchmark(
     results: list[dict[str, Any]] = []
     ceilings: dict[str, float] = {}
     workers = jobs or os.cpu_count() or 1
-    context = multiprocessing.get_context()
-    # the workers' parent: this process, except under forkserver (then the server, which ends
-    # with this process and so passes the parent-death signal on)
-    parent = None if context.get_start_method() == "forkserver" else os.getpid()
-    older = set(multiprocessing.active_children())
-    pool = ProcessPoolExecutor(
-        max_workers=workers, mp_context=context, initializer=_worker_init, initargs=(parent,)
-    )
-    try:
+    with worker_pool(workers) as pool:
         futures: list[Future[Any]] = [pool.submit(_ceiling_task, t) for t in ceilings_tasks]
         futures += [pool.submit(_episode_task, t) for t in tasks]
         for fut in futures:  # in submission order: the report does not depend on the timing
@@ -505,10 +416,6 @@ def run_benchmark(
             done += 1
             if progress is not None:
                 progress(done, total)
-    except BaseException:
-        _stop_workers(pool, older)
-        raise
-    pool.shutdown()
     limit = rig.physical_push_limit
     rows = []
     for c in controllers:

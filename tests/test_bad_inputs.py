@@ -531,6 +531,7 @@ ZERO_ALLOWED = {
     ("demo", "--held"),  # free take-off
     ("sim", "--seed"),
     ("tune", "--seed"),
+    ("sweep", "--seed"),
     ("bench", "--ceiling-episodes"),  # 0 skips the push ceiling
     ("loop-check", "--pin"),  # CPU 0
     ("loop-check", "--spin-us"),  # no spin

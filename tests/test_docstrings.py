@@ -33,6 +33,7 @@ MODULES = [
     "robustpid.analysis",
     "robustpid.bench",
     "robustpid.plotting",
+    "robustpid.sweep",
 ]
 
 

@@ -39,6 +39,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("analysis", ("robustpid.analysis",)),
     ("runtime", ("robustpid.realtime",)),
     ("bench", ("robustpid.bench", "robustpid.demo")),
+    ("sweep", ("robustpid.sweep",)),
 ]
 ORDER = [
     "core",
@@ -50,6 +51,7 @@ ORDER = [
     "tuning",
     "runtime",
     "bench",
+    "sweep",
     "cli",
 ]
 

@@ -82,8 +82,8 @@ def plot_failure_region(
 ) -> Path:
     """Where the falls are in the varied fields, one panel per controller.
 
-    Two or more fields: the first two as a scatter, the falls in red; one field: the failure
-    share in ten bins of it.
+    Two or more fields: the first two as a scatter of the episodes, coloured by the share of
+    the episode's runs (grid points) that fell; one field: the failure share in ten bins of it.
 
     Parameters
     ----------
@@ -105,9 +105,17 @@ def plot_failure_region(
         fell = np.array([bool(r["fell"]) for r in mine])
         x = np.array([r["values"][varies[0].name] for r in mine])
         if len(varies) >= 2:
-            y = np.array([r["values"][varies[1].name] for r in mine])
-            ax.scatter(x[~fell], y[~fell], s=6, c="tab:blue", label="stood")
-            ax.scatter(x[fell], y[fell], s=9, c="tab:red", marker="x", label="fell")
+            # per episode, the share of its runs (grid points) that fell: 0 or 1 without a grid
+            runs: dict[int, list[bool]] = {}
+            where: dict[int, tuple[float, float]] = {}
+            for r in mine:
+                runs.setdefault(r["episode"], []).append(bool(r["fell"]))
+                where[r["episode"]] = (r["values"][varies[0].name], r["values"][varies[1].name])
+            keys = sorted(runs)
+            px = np.array([where[k][0] for k in keys])
+            py = np.array([where[k][1] for k in keys])
+            ps = np.array([100 * np.mean(runs[k]) for k in keys])
+            dots = ax.scatter(px, py, s=10, c=ps, cmap="coolwarm", vmin=0, vmax=100)
             ax.set_ylabel(varies[1].name)
         else:
             edges = np.linspace(x.min(), x.max(), 11) if x.max() > x.min() else np.array([x[0]] * 2)
@@ -124,9 +132,9 @@ def plot_failure_region(
         ax.set_xlabel(varies[0].name)
         ax.set_title(f"{name}: {fell.sum()} of {len(fell)} fell", fontsize=9)
         ax.grid(alpha=0.3)
-    if len(varies) >= 2:
-        axes[0][0].legend(fontsize=7, loc="best")
     fig.tight_layout()
+    if len(varies) >= 2:
+        fig.colorbar(dots, ax=list(axes[0]), label="fell [% of its runs]")
     return _save(fig, path)
 
 

@@ -249,3 +249,61 @@ def test_the_command_on_the_cluster_writes_the_same_json(
     b = strict_json((tmp_path / "b.json").read_text())
     assert a.pop("backend") == "processes" and b.pop("backend") == "dask"
     assert a == b
+
+
+def _children(pid: int) -> set[int]:
+    found = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            if ppid == pid:
+                found |= {int(entry.name)} | _children(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="reads /proc")
+@pytest.mark.parametrize("backend", ["processes", "dask"])
+def test_ctrl_c_ends_the_sweep_and_its_workers_within_a_second(backend: str) -> None:
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    if backend == "dask" and importlib.util.find_spec("distributed") is None:
+        pytest.skip("needs dask.distributed")
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "robustpid", "sweep", "pendulum", "--episodes", "200"]
+        + ["--jobs", "2", "--backend", backend, "--quiet"],
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(root / "src")},
+        start_new_session=True,
+    )
+    workers: set[int] = set()
+    deadline = time.monotonic() + 60
+    while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        workers |= _children(proc.pid)
+        time.sleep(0.05)
+    assert len(workers) >= 2, "the sweep started no workers"
+    time.sleep(1.0)
+    t0 = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C: the whole process group
+    _, err = proc.communicate(timeout=60)
+    took = time.monotonic() - t0
+    assert proc.returncode == 130, err
+    assert err.splitlines()[-1] == "robustpid sweep: interrupted" and "Traceback" not in err
+    assert took < 1.5  # a second, and slack for a loaded machine
+    time.sleep(0.2)
+    assert [w for w in workers if _alive(w)] == []

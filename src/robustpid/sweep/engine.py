@@ -9,8 +9,10 @@ come back in the order of the tasks whatever the backend, so a sweep is determin
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import math
+import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Future
@@ -19,7 +21,7 @@ from typing import Any
 
 from robustpid import _validate
 from robustpid.bench.pendulum import CONTROLLERS, GAIN_NAMES, RIG, run_episode
-from robustpid.bench.pool import worker_pool
+from robustpid.bench.pool import signals_held, worker_pool
 from robustpid.sim.rigs import PendulumRig
 from robustpid.sweep.spec import (
     MAX_EPISODES,
@@ -161,6 +163,7 @@ def _on_dask(
 
     from distributed import Client, LocalCluster, as_completed
 
+    older = set(multiprocessing.active_children())
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(
@@ -173,18 +176,28 @@ def _on_dask(
         client = Client(cluster)
     else:
         client = Client(scheduler, timeout="10s")
-    futures: list[Any] = []
     try:
         futures = client.map(run_chunk, chunks, pure=False)
         where = {fut.key: i for i, fut in enumerate(futures)}
         for fut in as_completed(futures):
             done(where[fut.key], fut.result())
-    finally:
-        if futures:
-            client.cancel(futures)
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    except BaseException:
+        # Ctrl-C or a failure: a local cluster's workers (this process's children) end now, as
+        # the process pool's do; a remote cluster's tasks are cancelled by closing the client
+        with signals_held():
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            for proc in multiprocessing.active_children():
+                if proc not in older:
+                    proc.terminate()
+            with contextlib.suppress(Exception):
+                client.close(timeout=1)
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=1)
+        raise
+    client.close()
+    if cluster is not None:
+        cluster.close()
 
 
 def run_tasks(

@@ -283,9 +283,9 @@ def test_ctrl_c_ends_the_sweep_and_its_workers_within_a_second(backend: str) -> 
     if backend == "dask" and importlib.util.find_spec("distributed") is None:
         pytest.skip("needs dask.distributed")
     root = Path(__file__).resolve().parents[1]
+    argv = ["sweep", "pendulum", "--episodes", "200", "--jobs", "2", "--backend", backend]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "robustpid", "sweep", "pendulum", "--episodes", "200"]
-        + ["--jobs", "2", "--backend", backend, "--quiet"],
+        [sys.executable, "-m", "robustpid", *argv, "--quiet"],
         stderr=subprocess.PIPE,
         text=True,
         env={**os.environ, "PYTHONPATH": str(root / "src")},
@@ -297,13 +297,13 @@ def test_ctrl_c_ends_the_sweep_and_its_workers_within_a_second(backend: str) -> 
         workers |= _children(proc.pid)
         time.sleep(0.05)
     assert len(workers) >= 2, "the sweep started no workers"
-    time.sleep(1.0)
+    time.sleep(1.0 if backend == "processes" else 4.0)  # a local cluster starts in ~2 s
     t0 = time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C: the whole process group
     _, err = proc.communicate(timeout=60)
     took = time.monotonic() - t0
     assert proc.returncode == 130, err
-    assert err.splitlines()[-1] == "robustpid sweep: interrupted" and "Traceback" not in err
+    assert err.splitlines()[-1] == "robustpid sweep: interrupted" and "Traceback" not in err, err
     assert took < 1.5  # a second, and slack for a loaded machine
     time.sleep(0.2)
     assert [w for w in workers if _alive(w)] == []

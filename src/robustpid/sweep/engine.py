@@ -165,17 +165,20 @@ def _on_dask(
 
     older = set(multiprocessing.active_children())
     cluster = None
-    if scheduler is None:
-        cluster = LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        )
-        client = Client(cluster)
-    else:
-        client = Client(scheduler, timeout="10s")
+    # a signal while the cluster starts (about 2 s) waits until it has started: one arriving
+    # half-way would leave a cluster that can neither run nor be closed
+    with signals_held():
+        if scheduler is None:
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            client = Client(cluster)
+        else:
+            client = Client(scheduler, timeout="10s")
     try:
         futures = client.map(run_chunk, chunks, pure=False)
         where = {fut.key: i for i, fut in enumerate(futures)}

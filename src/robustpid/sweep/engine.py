@@ -95,7 +95,11 @@ class Chunk:
 
 
 def batch_engine() -> Callable[..., list[dict[str, Any]]] | None:
-    """``robustpid.batch.pendulum.run_episodes`` if it is importable, else ``None``."""
+    """The batched simulator's ``run_episodes`` if it is importable, else ``None``.
+
+    ``robustpid.batch.pendulum.run_episodes``, looked up at each call (it may be installed
+    later, or on the workers only).
+    """
     try:
         module = importlib.import_module("robustpid.batch.pendulum")
     except ImportError:
@@ -105,7 +109,10 @@ def batch_engine() -> Callable[..., list[dict[str, Any]]] | None:
 
 
 def run_chunk(chunk: Chunk) -> list[dict[str, Any]]:
-    """The metrics of each of the chunk's episodes (:func:`robustpid.bench.pendulum.run_episode`).
+    """The metrics of each of the chunk's episodes, in order.
+
+    As :func:`robustpid.bench.pendulum.run_episode` gives them, through :func:`batch_engine`
+    when it has one.
 
     Parameters
     ----------
@@ -276,7 +283,7 @@ def make_tasks(
     varies: Sequence[Vary] = (),
     grids: Sequence[Grid] = (),
 ) -> list[Task]:
-    """The sweep's episodes: per controller, per grid point, episodes ``0 .. episodes - 1``.
+    """The sweep's episodes: per controller, per grid point, episodes 0 to ``episodes - 1``.
 
     Every controller and grid point runs the same episodes (the same draw of the varied fields,
     schedule and noise), so their results compare episode by episode.

@@ -128,7 +128,9 @@ def _distribution(key: str, values: Sequence[float]) -> dict[str, Any]:
     return out
 
 
-def _boundary(mine: Sequence[Mapping[str, Any]], vary: Vary) -> dict[str, Any]:
+def _boundary(
+    mine: Sequence[Mapping[str, Any]], vary: Vary, span: Sequence[float]
+) -> dict[str, Any]:
     values = np.array([r["values"][vary.name] for r in mine], dtype=float)
     fell = np.array([bool(r["fell"]) for r in mine])
     out: dict[str, Any] = {}
@@ -137,7 +139,7 @@ def _boundary(mine: Sequence[Mapping[str, Any]], vary: Vary) -> dict[str, Any]:
     else:
         out["fall_range"] = None
         out["fall_range_reason"] = "no episode fell"
-    lo, hi = float(values.min()), float(values.max())
+    lo, hi = float(span[0]), float(span[1])  # the uniform range, or the values drawn
     edges = np.linspace(lo, hi, BINS + 1) if hi > lo else np.array([lo, hi])
     which = np.clip(np.searchsorted(edges, values, side="right") - 1, 0, len(edges) - 2)
     bins = []
@@ -230,7 +232,7 @@ def summarize(
             "metrics": {key: _distribution(key, [r[key] for r in mine]) for key in METRICS},
         }
         if varies:
-            entry["boundary"] = {v.name: _boundary(mine, v) for v in varies}
+            entry["boundary"] = {v.name: _boundary(mine, v, varied[v.name]) for v in varies}
         if grids:
             rows = _grid(mine)
             entry["grid"] = rows
@@ -290,11 +292,19 @@ def format_table(report: Mapping[str, Any]) -> str:
     lines.insert(1, "  ".join("-" * w for w in widths))
     for name, c in report["controllers"].items():
         for field, b in c.get("boundary", {}).items():
+            lo, hi = report["varied"][field]
             if b["fall_range"] is None:
-                lines.append(f"{name}: no fall over {field} {report['varied'][field]}")
-            else:
-                lo, hi = b["fall_range"]
-                lines.append(f"{name}: falls at {field} {lo:.4g} .. {hi:.4g}")
+                lines.append(f"{name}: no fall over {field} {lo:.4g} .. {hi:.4g}")
+                continue
+            shares = " ".join(
+                "-" if x["failure_share"] is None else f"{100 * x['failure_share']:.0f}"
+                for x in b["bins"]
+            )
+            first, last = b["fall_range"]
+            lines.append(
+                f"{name}: falls at {field} {first:.4g} .. {last:.4g}; failure share [%] in "
+                f"tenths of {lo:.4g} .. {hi:.4g}: {shares}"
+            )
         if "best" in c:
             best = c["best"]
             gains = ", ".join(f"{k}={v:.4g}" for k, v in best["gains"].items())

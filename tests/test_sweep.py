@@ -22,7 +22,7 @@ from robustpid.cli import main
 
 pytest.importorskip("scipy")
 
-from robustpid.bench.pendulum import CONTROLLERS, GAIN_NAMES, run_episode
+from robustpid.bench.pendulum import CONTROLLERS, GAIN_NAMES, RIG, run_episode
 from robustpid.sweep import command
 from robustpid.sweep.engine import make_tasks, run_tasks
 from robustpid.sweep.report import merge, quantile, summarize
@@ -99,7 +99,7 @@ def test_a_sweep_episode_is_the_benchmark_episode_with_its_draw() -> None:
     tasks = _tasks()
     got = run_tasks(tasks, episode_s=SHORT, jobs=1)
     t = tasks[4]
-    rig = make_rig(make_rig.__globals__["PendulumRig"](), t.values, SHORT)
+    rig = make_rig(RIG, t.values, SHORT)
     assert repr(got[4]) == repr(run_episode(t.controller, t.index, rig, None))
 
 
@@ -116,6 +116,19 @@ def test_results_are_the_same_whatever_the_chunking_and_the_pool() -> None:
 def test_a_grid_setting_a_controller_lacks_is_refused() -> None:
     with pytest.raises(ValueError, match="no setting kp"):
         make_tasks(["lqr"], 2, 0, [], [parse_grid("kp=1:2:2")])
+
+
+def test_progress_off_a_terminal_is_a_few_lines_with_the_time_left() -> None:
+    import io
+
+    stream = io.StringIO()
+    progress = command._Progress("robustpid sweep", stream)
+    for done in range(1, 101):
+        progress(done, 100)
+    progress.close()
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 10 and "\r" not in stream.getvalue()
+    assert lines[-1].startswith("robustpid sweep: 100/100 episodes") and "s left" in lines[0]
 
 
 def test_the_command_names_the_benchmark_controllers() -> None:
@@ -168,6 +181,10 @@ def test_the_json_and_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
         (["pendulum", "--scheduler", "tcp://h:1", "--backend", "processes"], "dask only"),
         (["pendulum", "--scheduler", "tcp://h:1", "--jobs", "2"], "--jobs"),
         (["pendulum", "--json", "x.json", "--csv", "x.json"], "same file"),
+        (
+            ["pendulum", "--grid", "kp=1:2:1000", "--grid", "kd=1:2:1000", "--grid", "ki=1:2:9"],
+            "more",
+        ),
     ],
 )
 def test_bad_sweeps_are_one_line_and_exit_2(

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
+import math
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -27,6 +28,9 @@ SEED_MAX = 2**32 - 1
 MAX_EPISODES = 1_000_000
 #: ``--episode-s`` bounds [s].
 EPISODE_S = (1.0, 3600.0)
+#: The most episodes of one sweep, all controllers and grid points together (each keeps a
+#: small record in memory: about 10 million is a few GB).
+MAX_TOTAL = 10_000_000
 MAX_JOBS = 256
 MAX_CHUNK = 100_000
 #: The benchmark's controllers (as :data:`robustpid.bench.pendulum.CONTROLLERS`: the parser
@@ -186,10 +190,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                 )
     if not controllers:
         raise UsageError(f"no controller has every grid setting {', '.join(gain_names)}")
+    points = math.prod(g.count for g in grids)
+    total = len(controllers) * points * args.episodes
+    if total > MAX_TOTAL:
+        raise UsageError(
+            f"{len(controllers)} controller(s) x {points} grid point(s) x {args.episodes} "
+            f"episodes = {total} episodes, more than {MAX_TOTAL} in one sweep"
+        )
     episode_s = RIG.episode_s if args.episode_s is None else args.episode_s
     tasks = make_tasks(controllers, args.episodes, args.seed, varies, grids)
     engine = "batch" if batch_engine() is not None else "scalar"
-    points = len(tasks) // (len(controllers) * args.episodes)
     where = args.scheduler or f"{backend}, {args.jobs or 'one per core'} workers"
     print(
         f"Sweep of the {args.plant} rig: {args.episodes} episodes of {episode_s:g} s x "

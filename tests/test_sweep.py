@@ -326,3 +326,32 @@ def test_ctrl_c_ends_the_sweep_and_its_workers_within_a_second(backend: str) -> 
     )  # the contract is a second (0.1 to 0.4 s measured); slack for a loaded machine
     time.sleep(0.2)
     assert [w for w in workers if _alive(w)] == []
+
+
+def test_a_chunk_goes_through_the_batched_engine_when_there_is_one(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import sys
+    import types
+
+    calls: list[tuple[str, list[Any], list[int], list[Any]]] = []
+
+    def run_episodes(
+        controller: str, rigs: list[Any], indices: list[int], gains: list[Any]
+    ) -> list[dict[str, Any]]:
+        calls.append((controller, list(rigs), list(indices), list(gains)))
+        return [run_episode(controller, *args) for args in zip(indices, rigs, gains, strict=True)]
+
+    fake = types.ModuleType("robustpid.batch.pendulum")
+    fake.run_episodes = run_episodes  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "robustpid.batch.pendulum", fake)
+    tasks = _tasks(grids=[parse_grid("kp=4:6:2")], controllers=("anti_windup",), episodes=2)
+    got = run_tasks(tasks, episode_s=SHORT, jobs=1, chunk=3)
+    assert [len(c[2]) for c in calls] == [3, 1]  # chunks of 3, the last one shorter
+    controller, rigs, indices, gains = calls[0]
+    assert controller == "anti_windup" and indices == [t.index for t in tasks[:3]]
+    assert [r.mass for r in rigs] == [t.values["mass"] for t in tasks[:3]]
+    assert {r.episode_s for r in rigs} == {SHORT}
+    assert gains == [{"kp": 4.0}, {"kp": 4.0}, {"kp": 6.0}]
+    monkeypatch.delitem(sys.modules, "robustpid.batch.pendulum")
+    assert repr(got) == repr(run_tasks(tasks, episode_s=SHORT, jobs=1))

@@ -312,7 +312,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         type=number(0, SEED_MAX, integer=True),
         default=0,
         metavar="N",
-        help=f"the sweep's seed, 0 to {SEED_MAX} (seed 0 runs the benchmark's episodes)",
+        help=f"the sweep's seed, 0 to {SEED_MAX} (default: 0, the benchmark's episodes)",
     )
     sweep.add_argument(
         "--controllers",

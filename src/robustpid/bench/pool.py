@@ -32,6 +32,7 @@ _PR_SET_PDEATHSIG = 1
 #: How long stopped workers get to exit after SIGTERM before they are killed [s].
 STOP_GRACE_S = 0.5
 _REAP_S = 5.0  # [s] the longest wait for a killed worker to be reaped
+_REAP_POLL_S = 0.05  # [s] how often the children are looked at again while reaping
 
 
 def _worker_init(parent: int | None) -> None:
@@ -95,17 +96,22 @@ def stop_workers(pool: ProcessPoolExecutor, older: set[Any]) -> None:
             if proc.is_alive():
                 proc.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
-        for proc in multiprocessing.active_children():
-            if proc not in older and proc not in processes:
-                proc.terminate()
-                processes.append(proc)
         deadline = time.monotonic() + STOP_GRACE_S
         for proc in processes:
             proc.join(max(0.0, deadline - time.monotonic()))
-        for proc in processes:
-            if proc.is_alive():
-                proc.kill()  # cannot be ignored: the wait is only for the kernel to reap it,
-                proc.join(_REAP_S)  # which a loaded machine may take longer than the grace to do
+        # Until no child of the pool is left: the executor's own thread reaps workers too, and a
+        # worker it started, or reaped half-way, while this looked shows up only on a later look.
+        reap_by = time.monotonic() + _REAP_S
+        while True:
+            left = [p for p in multiprocessing.active_children() if p not in older]
+            left += [p for p in processes if p.is_alive() and p not in left]
+            if not left or time.monotonic() > reap_by:
+                break
+            for proc in left:
+                if proc.is_alive():
+                    proc.kill()  # cannot be ignored: the wait is only for the kernel to reap it
+            for proc in left:
+                proc.join(min(_REAP_POLL_S, max(0.0, reap_by - time.monotonic())))
 
 
 @contextmanager

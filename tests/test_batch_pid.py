@@ -137,9 +137,7 @@ def events(draw: st.DrawFn, n: int) -> list[tuple[Any, ...]]:
         st.tuples(st.just("hold"), flags),
         st.tuples(
             st.just("saturation"),
-            st.one_of(
-                st.integers(-1, 1), st.lists(st.integers(-1, 1), min_size=n, max_size=n)
-            ),
+            st.one_of(st.integers(-1, 1), st.lists(st.integers(-1, 1), min_size=n, max_size=n)),
         ),
         st.tuples(st.just("track"), row_values(n, dirty)),
         st.tuples(
@@ -289,9 +287,7 @@ def _check_state(batch: BatchPID, pids: list[PID], exact: bool) -> None:
         _same(getattr(got, name), [w[k] for w in want], f"components.{name}", exact)
 
 
-SETTINGS = settings(
-    max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow]
-)
+SETTINGS = settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @SETTINGS
@@ -428,11 +424,16 @@ def test_no_python_loop_over_the_rows_in_update() -> None:
         ({"kp": 1.0, "n": 2, "anti_windup": "clip"}, ValueError, r"anti_windup must be one of"),
         ({"kp": 1.0, "n": 2, "dt_policy": "nominal"}, ValueError, r"needs nominal_dt"),
         (
-            {"kp": 1.0, "n": 2, "max_dt": np.array([0.1, 0.001]), "nominal_dt": 0.01,
-             "dt_policy": "nominal"},
+            {
+                "kp": 1.0,
+                "n": 2,
+                "max_dt": np.array([0.1, 0.001]),
+                "nominal_dt": 0.01,
+                "dt_policy": "nominal",
+            },
             ValueError,
             r"max_dt=0.001 is below nominal_dt.*row 1",
-        ),  # fmt: skip
+        ),
         ({"kp": 1.0, "n": 2, "error_map": 3.0}, TypeError, r"error_map must be callable"),
     ],
 )

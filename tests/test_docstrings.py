@@ -27,6 +27,7 @@ MODULES = [
     "robustpid",
     "robustpid.plants",
     "robustpid.sim",
+    "robustpid.batch",
     "robustpid.controllers",
     "robustpid.realtime",
     "robustpid.tuning",

@@ -26,7 +26,6 @@ import numpy.typing as npt
 from robustpid import _validate
 from robustpid.filters import wrap_angle
 from robustpid.pid import (
-    ANTI_WINDUP_STRATEGIES,
     FAULT_APPLIED,
     FAULT_DT,
     FAULT_ERROR,
@@ -127,6 +126,39 @@ class BatchPIDComponents(NamedTuple):
     output: Array
     saturated: npt.NDArray[np.int8]
     rate_limited: npt.NDArray[np.bool_]
+
+
+def _dot_propagates() -> bool:
+    # whether a dot product with zeros is NaN exactly when a term is not finite (as IEEE
+    # arithmetic has it: inf * 0 and NaN * 0 are NaN, finite * 0 is 0)
+    for size in (1, 7, 1000, 100_003):
+        x = np.zeros(size)
+        for bad in (math.nan, math.inf, -math.inf):
+            x[size // 2] = bad
+            with np.errstate(all="ignore"):
+                if not math.isnan(x.dot(np.zeros(size))):
+                    return False
+        x[size // 2] = 1e308
+        if x.dot(np.zeros(size)) != 0.0:
+            return False
+    return True
+
+
+_DOT = _dot_propagates()
+
+
+def _compact(a: Any) -> Any:
+    # a setting the same in every row as a Python float (numpy broadcasts it; the law's scalar
+    # arithmetic on it is the scalar law's), else the array; None stays None
+    if a is None:
+        return None
+    a = np.asarray(a)
+    if a.ndim == 0:
+        return float(a)
+    first = a[0]
+    if np.all(a == first) and not np.isnan(first):
+        return float(first)
+    return a
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -235,6 +267,29 @@ class BatchPID:
     ((3,), [0, 0, 1])
     """
 
+    # the state, per row (arrays of shape (n,)), set by reset()
+    _integral: Array
+    _last_output: Array
+    _manual_output: Array
+    _gap: Array
+    _gap_base: Array
+    _sat: npt.NDArray[np.int8]
+    _sat_dir: npt.NDArray[np.int8]
+    _sat_sticky: npt.NDArray[np.int8]
+    _track_pending: npt.NDArray[np.bool_]
+    _prev_meas: Any  # (a float when every row was given the same measurement)
+    _prev_sp: Any
+    _has_prev: npt.NDArray[np.bool_]
+    _d_state: Array
+    _ff_used: Any
+    _hold: npt.NDArray[np.bool_]
+    _auto: npt.NDArray[np.bool_]
+    _seed: Array
+    _has_seed: npt.NDArray[np.bool_]
+    _fault_count: npt.NDArray[np.int64]
+    _stall_count: npt.NDArray[np.int64]
+    _fault_code: npt.NDArray[np.int8]
+
     def __init__(
         self,
         kp: Any,
@@ -281,6 +336,8 @@ class BatchPID:
             "starting_output": starting_output,
         }
         self._n = self._size(n, options)
+        self._shape = (self._n,)
+        self._zeros = _frozen(np.zeros(self._n))
         self._options: dict[str, Any] = {}
         self._settle(options)
         self._setpoint = self._options["setpoint"]
@@ -423,7 +480,21 @@ class BatchPID:
         self._CLAMPED = o["dt_policy"] == "clamped"
         self._nominal_dt = o["nominal_dt"]
         dtl = o["dt_limits"]
-        self._dt_min, self._dt_max = (None, None) if dtl is None else dtl
+        self._dt_min: Array | None = None if dtl is None else dtl[0]
+        self._dt_max: Array | None = None if dtl is None else dtl[1]
+        c = _compact
+        self._lo_c, self._hi_c = c(self._lo), c(self._hi)
+        self._i_min_c, self._i_max_c = c(self._i_min), c(self._i_max)
+        self._ff_c = c(self._ff)
+        self._FF0 = self._ff_c is not None and bool(np.all(self._ff == 0.0))
+        self._omega_c = c(self._omega)
+        self._slew_c = c(self._slew)
+        self._max_dt_c = c(self._max_dt)
+        self._nominal_dt_c = c(self._nominal_dt)
+        self._dt_min_c, self._dt_max_c = c(self._dt_min), c(self._dt_max)
+        # whether some row has a bound on that side (the slew limit always bounds both)
+        self._LO = self._SLEW or bool(np.any(self._lo > -_INF))
+        self._HI = self._SLEW or bool(np.any(self._hi < _INF))
         emap = o["error_map"]
         self._emap: Callable[[Any], Any] | None = _wrap if emap is wrap_angle else emap
         self._EMAP = emap is not None
@@ -433,6 +504,8 @@ class BatchPID:
         kp, ki, kd, b = self._gains
         self._WEIGHT = bool(np.any(b != 1.0))
         self._tt_inv = self._tracking_inverse(kp, ki, kd)
+        self._kp_c, self._ki_c, self._kd_c, self._b_c = (_compact(g) for g in self._gains)
+        self._tt_inv_c = _compact(self._tt_inv)
 
     def _tracking_inverse(self, kp: Array, ki: Array, kd: Array) -> Array:
         # 1 / Tt of back-calculation per row, by the scalar law's rule
@@ -458,7 +531,9 @@ class BatchPID:
         self._options["kp"], self._options["ki"], self._options["kd"] = kp, ki, kd
         self._apply()
         if "output_limits" in changes:
-            self._last_output = _frozen(np.minimum(np.maximum(self._last_output, self._lo), self._hi))
+            self._last_output = _frozen(
+                np.minimum(np.maximum(self._last_output, self._lo), self._hi)
+            )
             self._manual_output = np.minimum(np.maximum(self._manual_output, self._lo), self._hi)
         if ("output_limits" in changes or "feedforward" in changes) and self._AW:
             top = self._hi - self._ff
@@ -599,7 +674,7 @@ class BatchPID:
                     e1 = np.asarray(self._emap(e1), dtype=float)
                 except Exception:
                     e1 = np.full(self._n, math.nan)
-            sat = self._sat
+            sat = self._sat_now()
             integral = self._integral
             rest = kp1 * e1 + kd1 * ds + self._ff_used
             up = sat > 0
@@ -662,6 +737,7 @@ class BatchPID:
         self._d_state = np.zeros(n) if rate is None else -rate
         self._ff_used = ff.copy()
         self._sat = np.zeros(n, dtype=np.int8)
+        self._sat_pending: Any = None
         self._fault_count = np.zeros(n, dtype=np.int64)
         self._stall_count = np.zeros(n, dtype=np.int64)
         self._fault_code = np.zeros(n, dtype=np.int8)
@@ -709,15 +785,15 @@ class BatchPID:
     @property
     def saturation(self) -> npt.NDArray[np.int8]:
         """+1 where the last command was held at its upper bound, -1 at its lower, else 0."""
-        return _frozen(np.sign(self._sat).astype(np.int8))
+        return _frozen(np.sign(self._sat_now()).astype(np.int8))
 
     def _last_terms(self) -> tuple[Array, Array]:
         # P and D of the last update per row, recomputed from the state as update() did
         kp, _, kd, b = self._gains
-        d = kd * self._d_state
         y = self._prev_meas
         sp = self._prev_sp
         with np.errstate(all="ignore"):
+            d = kd * self._d_state
             e = np.where(b == 1.0, sp - y, b * sp - y)
             if self._emap is not None:
                 try:
@@ -731,7 +807,7 @@ class BatchPID:
     def components(self) -> BatchPIDComponents:
         """The terms and saturation flags of every row's last update."""
         p, d = self._last_terms()
-        sat = self._sat
+        sat = self._sat_now()
         return BatchPIDComponents(
             _frozen(p),
             self.integral,
@@ -754,7 +830,9 @@ class BatchPID:
         if a.dtype.kind != "b":
             raise TypeError(f"{name} must be True or False, or an array of them, got {value!r}")
         if a.shape != (self._n,):
-            raise ValueError(f"{name} must be a flag or an array of shape ({self._n},), got {a.shape}")
+            raise ValueError(
+                f"{name} must be a flag or an array of shape ({self._n},), got {a.shape}"
+            )
         return a.copy()
 
     def _finite_input(self, name: str, value: object) -> Array:
@@ -920,6 +998,8 @@ class BatchPID:
         # an update argument: a float, or a float array of shape (n,) that is not the caller's
         if type(value) is float:
             return value
+        if type(value) is np.ndarray and value.dtype == np.float64 and value.shape == self._shape:
+            return value.copy()  # (the caller may change its array after the call)
         a = np.asarray(value)
         kind = a.dtype.kind
         if kind not in "fiu":
@@ -1004,16 +1084,21 @@ class BatchPID:
         sp = self._input("setpoint", setpoint)
         m = self._input("measurement", measurement)
         dt = self._input("dt", dt)
-        rate = None if measurement_rate is None else self._input("measurement_rate", measurement_rate)
-        ff = self._ff if feedforward is None else self._input("feedforward", feedforward)
+        rate = (
+            None if measurement_rate is None else self._input("measurement_rate", measurement_rate)
+        )
+        ff = self._ff_c if feedforward is None else self._input("feedforward", feedforward)
         if self._retune_pending:
             self._retune()
         with np.errstate(all="ignore"):
             return self._step(sp, m, dt, rate, ff)
 
     def _step(self, sp: Any, m: Any, dt: Any, rate: Any, ff: Any) -> Array:
-        n = self._n
-        # codes of the faults found before the command (0: none), or None
+        # The law of robustpid._law._template, one array operation per scalar one, in the same
+        # order. Settings shared by every row are Python floats here (see _compact), so that the
+        # dt policy, the stall test and the filter coefficient stay scalar arithmetic.
+        # codes of the faults found before the command (0: none; -1: the weighted error is not
+        # finite, whose reason comes from the sample), or None
         code: Any = None
         if type(dt) is float:
             if not (dt > 0.0 and dt - dt == 0.0):
@@ -1028,24 +1113,34 @@ class BatchPID:
         d_state = self._d_state
         stalled: Any = None
         if self._STALL:
-            st = dt > self._max_dt
-            if code is not None:
-                st &= code == 0
-            if st.any():
-                stalled = st
-                dt = np.where(st, self._max_dt, dt)
-                d_state = np.where(st & has_prev, 0.0, d_state)
-                has_prev = has_prev & ~st
+            max_dt = self._max_dt_c
+            st = dt > max_dt
+            if type(st) is bool:
+                if st:
+                    stalled = np.ones(self._n, dtype=bool)
+                    dt = max_dt
+            else:
+                if code is not None:
+                    st &= code == 0
+                if st.any():
+                    stalled = st
+                    dt = np.where(st, max_dt, dt)
+            if stalled is not None:
+                d_state = np.where(stalled & has_prev, 0.0, d_state)
+                has_prev = has_prev & ~stalled
                 all_prev = False
         slew_dt = dt
         if self._NOMINAL:
-            dt = self._nominal_dt
+            dt = self._nominal_dt_c
         if self._CLAMPED:
-            dt = np.minimum(np.maximum(dt, self._dt_min), self._dt_max)
+            lo_dt, hi_dt = self._dt_min_c, self._dt_max_c
+            if type(dt) is float and type(lo_dt) is float and type(hi_dt) is float:
+                dt = lo_dt if dt < lo_dt else hi_dt if dt > hi_dt else dt
+            else:
+                dt = np.minimum(np.maximum(dt, lo_dt), hi_dt)
 
-        kp, ki, kd, b = self._gains
+        kp, ki, kd, b = self._kp_c, self._ki_c, self._kd_c, self._b_c
         emap = self._emap
-        map_failed = False
         prev_m = self._prev_meas
         prev_sp = self._prev_sp
         try:
@@ -1056,35 +1151,32 @@ class BatchPID:
                 error = self._mapped(sp - m)
             else:
                 error = sp - m
+            check = None  # an array whose non-finite entries are faults (the weighted error)
             if self._WEIGHT:
                 w = b * sp - m
                 p = kp * (self._mapped(w) if emap is not None else w)
-                errbad = ~np.isfinite(error)
-                if errbad.any():
-                    # (the reason comes from the sample, like the scalar's _bad_sample)
-                    code = self._first(code, errbad, -1)
+                check = error
             else:
                 p = kp * error
 
             FILTER = self._FILTER
-            DERR = self._DERR
             ds = d_state
             if rate is not None:
                 raw = -rate
                 if FILTER and not all_prev:
                     ds = np.where(has_prev, ds, raw)
-                if DERR:
+                if self._DERR:
                     dsp = sp - prev_sp
                     if emap is not None:
                         dsp = self._mapped(dsp)
                     with_sp = raw + dsp / dt
                     raw = with_sp if all_prev else np.where(has_prev, with_sp, raw)
             else:
-                if emap is not None and DERR:
+                if emap is not None and self._DERR:
                     r = (self._mapped(sp - prev_sp) - self._mapped(m - prev_m)) / dt
                 elif emap is not None:
                     r = -self._mapped(m - prev_m) / dt
-                elif DERR:
+                elif self._DERR:
                     r = ((sp - prev_sp) - (m - prev_m)) / dt
                 else:
                     r = (prev_m - m) / dt
@@ -1094,20 +1186,19 @@ class BatchPID:
             else:
                 ds = raw
             d = kd * ds
-        except _MapFailed:
-            map_failed = True
-        if map_failed:
+        except _MapFailedError:
             return self._all_fault(_C_MAP)
 
-        lo = self._lo
-        hi = self._hi
+        lo = self._lo_c
+        hi = self._hi_c
         if self._SLEW:
             last_out = self._last_output
-            step = self._slew * slew_dt
+            step = self._slew_c * slew_dt
             hi = np.minimum(last_out + step, hi)
             lo = np.maximum(last_out - step, lo)
 
-        rest = p + d + ff
+        # (+ 0.0 only turns -0.0 into 0.0: skipped for a feed-forward of zero in every row)
+        rest = p + d if self._FF0 and ff is self._ff_c else p + d + ff
         old = self._integral
         integral = old
         if self._AW:
@@ -1118,29 +1209,31 @@ class BatchPID:
             if self._CLAMP:
                 # grow only up to the headroom left by P + D + FF; never drive the integral:
                 # for di > 0 the sum is capped at max(top, integral), for di < 0 floored at
-                # min(bottom, integral) (the scalar's two branches in one clip)
-                integral = np.clip(
-                    integral + di,
-                    np.minimum(lo - rest, integral),
-                    np.maximum(hi - rest, integral),
-                )
+                # min(bottom, integral) (the scalar's two branches; a side without a bound in
+                # any row is skipped: its cap is +-inf, or a row that faults)
+                integral = integral + di
+                if self._LO:
+                    np.maximum(integral, np.minimum(lo - rest, old), out=integral)
+                if self._HI:
+                    np.minimum(integral, np.maximum(hi - rest, old), out=integral)
             elif self._COND:
                 v = rest + integral
                 blocked = ((di > 0.0) & (v >= hi)) | ((di < 0.0) & (v <= lo))
                 integral = np.where(blocked, integral, integral + di)
             else:  # back-calculation
-                corr = self._gap
-                gain = dt * self._tt_inv
-                corr = corr * np.minimum(gain, 1.0)
-                # the correction unwinds integral of the saturating sign only, and stops at 0
-                integral = (
-                    np.clip(integral + corr, np.minimum(integral, 0.0), np.maximum(integral, 0.0))
-                    + di
+                gain = dt * self._tt_inv_c
+                corr = self._gap * (
+                    np.minimum(gain, 1.0) if type(gain) is not float else min(gain, 1.0)
                 )
+                # the correction unwinds integral of the saturating sign only, and stops at 0
+                integral = integral + corr
+                np.maximum(integral, np.minimum(old, 0.0), out=integral)
+                np.minimum(integral, np.maximum(old, 0.0), out=integral)
+                integral += di
         else:
             integral = integral + ki * error * dt
         if self._ILIM:
-            integral = np.clip(integral, self._i_min, self._i_max)
+            integral = np.minimum(np.maximum(integral, self._i_min_c), self._i_max_c)
         if not self._all_auto or self._any_hold or stalled is not None:
             active = self._auto & ~self._hold
             if stalled is not None:
@@ -1150,38 +1243,40 @@ class BatchPID:
             integral = np.where(self._has_seed, self._reseed(self._seed, rest), integral)
 
         unsat = rest + integral
-        out = np.clip(unsat, lo, hi)
-        up = (unsat > hi).view(np.int8)
-        down = (unsat < lo).view(np.int8)
-        if self._SLEW:
-            sat = up * (1 + (hi != self._hi).view(np.int8)) - down * (
-                1 + (lo != self._lo).view(np.int8)
-            )
-        else:
-            sat = up - down
+        out = unsat
+        if self._LO:
+            out = np.maximum(out, lo)
+        if self._HI:
+            out = np.minimum(out, hi)
+        if out is unsat:
+            out = unsat.copy()
         if not self._all_auto:
             manual = self._manual_output
             if self._SLEW:
-                manual = np.clip(manual, lo, hi)
+                manual = np.minimum(np.maximum(manual, lo), hi)
             out = np.where(self._auto, out, manual)
-
-        finite = np.isfinite(unsat)
         gap = out - unsat if self._BACK else None
-        if code is None and finite.all():
+        # one test for every row: a sum with a NaN or an infinity is not finite (a finite sum
+        # that overflows only sends the step to the exact test below)
+        total = self._not_finite(unsat)
+        if check is not None:
+            total += self._not_finite(check)
+        if code is None and total - total == 0.0:
             # every row accepted: commit
+            n = self._n
             if self._any_pending:
                 self._end_track(self._track_pending.copy())
                 self._any_pending = False
                 self._any_sat_dir = bool(self._sat_dir.any())
             self._integral = integral
-            self._prev_meas = m if type(m) is not float else np.full(n, m)
+            self._prev_meas = m
             if not all_prev or stalled is not None:
                 self._has_prev = np.ones(n, dtype=bool)
             self._all_prev = True
-            self._prev_sp = sp if type(sp) is not float else np.full(n, sp)
+            self._prev_sp = sp
             self._d_state = ds if isinstance(ds, np.ndarray) else np.full(n, ds)
             self._ff_used = ff
-            self._sat = sat
+            self._sat_pending = (unsat, lo, hi, self._lo_c, self._hi_c)
             if gap is not None:
                 self._gap = gap
             self._last_output = _frozen(out)
@@ -1191,10 +1286,44 @@ class BatchPID:
                 self._has_seed = np.zeros(n, dtype=bool)
                 self._any_seed = False
             return self._last_output
+        if check is not None:
+            errbad = ~np.isfinite(check)
+            if errbad.any():
+                code = self._first(code, errbad, -1)
+        finite = np.isfinite(unsat)
+        sat = self._saturation_of(unsat, lo, hi, self._lo_c, self._hi_c)
         return self._slow_commit(
             code, finite, sp, m, rate, ff, error, ds, integral, unsat, out, sat, gap, lo, hi,
             has_prev, stalled,
         )  # fmt: skip
+
+    def _not_finite(self, x: Any) -> float:
+        # 0.0 if every entry of x is finite, else NaN (a dot product with zeros: one call, and
+        # it cannot overflow), or NaN or an infinity (a sum) where the dot product is not IEEE's
+        if type(x) is not np.ndarray or x.ndim == 0:
+            v = float(x)
+            return v - v
+        if _DOT:
+            return float(x.dot(self._zeros))
+        total = float(x.sum())
+        return total - total
+
+    @staticmethod
+    def _saturation_of(unsat: Array, lo: Any, hi: Any, out_lo: Any, out_hi: Any) -> Any:
+        # +-1 at an output limit, +-2 at the slew limit (lo, hi: the step's bounds)
+        up = np.asarray(unsat > hi, dtype=np.int8)
+        down = np.asarray(unsat < lo, dtype=np.int8)
+        at_hi = np.asarray(hi != out_hi, dtype=np.int8)
+        at_lo = np.asarray(lo != out_lo, dtype=np.int8)
+        return up * (1 + at_hi) - down * (1 + at_lo)
+
+    def _sat_now(self) -> npt.NDArray[np.int8]:
+        # the saturation codes of the last update (computed when read: the law never reads them)
+        pending = self._sat_pending
+        if pending is not None:
+            self._sat = np.broadcast_to(self._saturation_of(*pending), (self._n,)).astype(np.int8)
+            self._sat_pending = None
+        return self._sat
 
     def _slow_commit(
         self,
@@ -1269,9 +1398,11 @@ class BatchPID:
         self._prev_sp = np.where(ok, sp_a, self._prev_sp)
         self._d_state = np.where(ok, ds, self._d_state)
         self._ff_used = np.where(ok, ff_a, self._ff_used)
-        self._sat = np.where(ok, sat, self._sat).astype(np.int8)
+        self._sat = np.where(ok, sat, self._sat_now()).astype(np.int8)
         if gap is not None:
-            self._gap = np.where(ok, gap if over_ok is None else np.where(over_ok, 0.0, gap), self._gap)
+            self._gap = np.where(
+                ok, gap if over_ok is None else np.where(over_ok, 0.0, gap), self._gap
+            )
         elif over_ok is not None:
             self._gap = np.where(over_ok, 0.0, self._gap)
         self._last_output = _frozen(np.where(ok, out, self._last_output))
@@ -1330,7 +1461,7 @@ class BatchPID:
         try:
             y = self._emap(x)
         except Exception as e:
-            raise _MapFailed from e
+            raise _MapFailedError from e
         return np.asarray(y, dtype=float)
 
     @staticmethod
@@ -1341,12 +1472,15 @@ class BatchPID:
 
     def _alpha_for(self, dt: Any) -> Any:
         # the filter's coefficient 1 - exp(-omega dt), kept while dt (a float) does not change
+        omega = self._omega_c
         if type(dt) is float:
             if self._alpha_key != dt:
-                self._alpha = -np.expm1(-self._omega * dt)
+                self._alpha = (
+                    -math.expm1(-omega * dt) if type(omega) is float else (-np.expm1(-omega * dt))
+                )
                 self._alpha_key = dt
             return self._alpha
-        return -np.expm1(-self._omega * dt)
+        return -np.expm1(-omega * dt)
 
     def _all_fault(self, c: int) -> Array:
         # every row's sample is bad (a bad scalar dt, a failed error map)
@@ -1358,7 +1492,7 @@ class BatchPID:
         return f"BatchPID(n={self._n}, anti_windup={self._aw_name!r})"
 
 
-class _MapFailed(Exception):
+class _MapFailedError(Exception):
     """The error map raised on the batch's arrays."""
 
 

@@ -3,8 +3,9 @@
 From the bottom: the control law and its parts (standard library only), the plants, the
 controllers built on the law, the response analysis (which the simulator scores its runs with),
 the simulator, the batch layer (many controllers, and plants, in numpy arrays), the plots, the
-tuning, the real-time runtime, the benchmarks, and the command line. A name with a leading underscore is private to its package: another package may not import
-it (``robustpid._validate``, ``_files`` and ``_law``, private modules of the core, are the core's
+tuning, the real-time runtime, the benchmarks, and the command line. A name with a leading
+underscore is private to its package: another package may not import it
+(``robustpid._validate``, ``_files`` and ``_law``, private modules of the core, are the core's
 shared layer and are imported by name).
 """
 

@@ -1081,9 +1081,10 @@ class BatchPID:
         ValueError
             If an array argument does not have shape ``(n,)``.
         """
-        sp = self._input("setpoint", setpoint)
-        m = self._input("measurement", measurement)
-        dt = self._input("dt", dt)
+        # (a float passes as it is; an array is checked, and copied if it is the caller's)
+        sp = setpoint if type(setpoint) is float else self._input("setpoint", setpoint)
+        m = measurement if type(measurement) is float else self._input("measurement", measurement)
+        dt = dt if type(dt) is float else self._input("dt", dt)
         rate = (
             None if measurement_rate is None else self._input("measurement_rate", measurement_rate)
         )
@@ -1258,7 +1259,7 @@ class BatchPID:
         gap = out - unsat if self._BACK else None
         # one test for every row: a sum with a NaN or an infinity is not finite (a finite sum
         # that overflows only sends the step to the exact test below)
-        total = self._not_finite(unsat)
+        total = float(unsat.dot(self._zeros)) if _DOT else self._not_finite(unsat)
         if check is not None:
             total += self._not_finite(check)
         if code is None and total - total == 0.0:
@@ -1279,7 +1280,8 @@ class BatchPID:
             self._sat_pending = (unsat, lo, hi, self._lo_c, self._hi_c)
             if gap is not None:
                 self._gap = gap
-            self._last_output = _frozen(out)
+            out.flags.writeable = False
+            self._last_output = out
             if stalled is not None:
                 self._stall_count = self._stall_count + stalled
             if self._any_seed:

@@ -490,3 +490,38 @@ def test_the_returned_commands_and_state_are_read_only() -> None:
     batch.update(1.0, m, 0.01)
     m[:] = 100.0  # the caller's array is not the state
     assert batch.components.p.tolist() == [1.0, 1.0]
+
+
+def _bad_input_cases() -> list[tuple[str, object]]:
+    from test_bad_inputs import _PID_PARAMS
+
+    return [(p.name, v) for p in _PID_PARAMS if p.name != "clock" for v in p.values]
+
+
+@pytest.mark.parametrize(("name", "value"), _bad_input_cases(), ids=repr)
+def test_every_bad_value_of_the_pid_sweep_is_refused_alike(name: str, value: object) -> None:
+    # the values of tests/test_bad_inputs.py's PID contract: the batch refuses what PID refuses
+    # (naming the parameter), as a shared value and as one row of an array, and honours the rest
+    base: dict[str, Any] = {"kp": 1.0, "ki": 0.5, "kd": 0.1}
+    try:
+        PID(**{**base, name: value})
+    except (TypeError, ValueError) as exc:
+        # (a list for a number is an array to the batch: of the wrong shape, a ValueError)
+        array = isinstance(value, list | tuple) and name not in ("output_limits", "integral_limits")
+        with pytest.raises((TypeError, ValueError) if array else type(exc)) as info:
+            BatchPID(n=2, **{**base, name: value})
+        assert name in str(info.value)
+        if isinstance(value, float) and name not in ("output_limits", "integral_limits"):
+            with pytest.raises(type(exc)) as info:
+                BatchPID(**{**base, name: np.array([1.0, value])})
+            assert name in str(info.value) and "row 1" in str(info.value)
+        return
+    batch = BatchPID(n=2, **{**base, name: value})
+    for m in (0.0, 0.5, 1e300, -1e300, 2.0):
+        out = batch.update(1.0, np.array([m, -m]), 0.01)
+        assert np.all(np.isfinite(out)), out
+
+
+def test_clock_is_not_a_batch_keyword() -> None:
+    with pytest.raises(TypeError, match="clock"):
+        BatchPID(1.0, n=2, clock=lambda: 0.0)  # type: ignore[call-arg]

@@ -355,8 +355,12 @@ class BatchPID:
             value = options[name]
             parts: dict[str, Any] = {name: value}
             if name in _PAIRS and value is not None:
-                if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
-                    _validate.limits(name, value)  # the TypeError naming it
+                if (
+                    isinstance(value, str | bytes)
+                    or not hasattr(value, "__len__")
+                    or len(value) != 2
+                ):
+                    _validate.limits(name, value)  # the scalar's TypeError naming it
                 items = _validate.sequence(name, value, 2)
                 parts = {f"{name}[0]": items[0], f"{name}[1]": items[1]}
             for label, part in parts.items():
@@ -445,7 +449,12 @@ class BatchPID:
             self._options[name] = options[name]
 
     def _apply(self) -> None:
-        # derive the constants the law reads, and its feature flags, from the options
+        # derive the constants the law reads, and its feature flags, from the options (a
+        # setting may be huge: 2 pi f overflows to inf, as in the scalar law, without a warning)
+        with np.errstate(all="ignore"):
+            self._derive()
+
+    def _derive(self) -> None:
         o = self._options
         n = self._n
 

@@ -21,7 +21,7 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
-import numpy.typing as npt
+from numpy.typing import NDArray
 
 from robustpid import _validate
 from robustpid.filters import wrap_angle
@@ -42,7 +42,7 @@ from robustpid.pid import (
 
 __all__ = ["BatchPID", "BatchPIDComponents"]
 
-Array = npt.NDArray[np.float64]
+Array = NDArray[np.float64]
 _INF = math.inf
 _TWO_PI = 2.0 * math.pi
 _MIN_TRACKING_TIME = 1e-6  # [s] the scalar law's floor for a tracking time that underflows
@@ -124,8 +124,8 @@ class BatchPIDComponents(NamedTuple):
     d: Array
     feedforward: Array
     output: Array
-    saturated: npt.NDArray[np.int8]
-    rate_limited: npt.NDArray[np.bool_]
+    saturated: NDArray[np.int8]
+    rate_limited: NDArray[np.bool_]
 
 
 def _dot_propagates() -> bool:
@@ -273,22 +273,22 @@ class BatchPID:
     _manual_output: Array
     _gap: Array
     _gap_base: Array
-    _sat: npt.NDArray[np.int8]
-    _sat_dir: npt.NDArray[np.int8]
-    _sat_sticky: npt.NDArray[np.int8]
-    _track_pending: npt.NDArray[np.bool_]
+    _sat: NDArray[np.int8]
+    _sat_dir: NDArray[np.int8]
+    _sat_sticky: NDArray[np.int8]
+    _track_pending: NDArray[np.bool_]
     _prev_meas: Any  # (a float when every row was given the same measurement)
     _prev_sp: Any
-    _has_prev: npt.NDArray[np.bool_]
+    _has_prev: NDArray[np.bool_]
     _d_state: Array
     _ff_used: Any
-    _hold: npt.NDArray[np.bool_]
-    _auto: npt.NDArray[np.bool_]
+    _hold: NDArray[np.bool_]
+    _auto: NDArray[np.bool_]
     _seed: Array
-    _has_seed: npt.NDArray[np.bool_]
-    _fault_count: npt.NDArray[np.int64]
-    _stall_count: npt.NDArray[np.int64]
-    _fault_code: npt.NDArray[np.int8]
+    _has_seed: NDArray[np.bool_]
+    _fault_count: NDArray[np.int64]
+    _stall_count: NDArray[np.int64]
+    _fault_code: NDArray[np.int8]
 
     def __init__(
         self,
@@ -762,18 +762,18 @@ class BatchPID:
         self._any_pending = bool(self._track_pending.any())
 
     @property
-    def fault_count(self) -> npt.NDArray[np.int64]:
+    def fault_count(self) -> NDArray[np.int64]:
         """The bad samples (and bad :meth:`track` reports) counted per row since the reset."""
         return _frozen(self._fault_count.copy())
 
     @property
-    def stall_count(self) -> npt.NDArray[np.int64]:
+    def stall_count(self) -> NDArray[np.int64]:
         """The stalled steps (``dt > max_dt``) accepted per row since the reset."""
         return _frozen(self._stall_count.copy())
 
     @property
     def last_fault(self) -> tuple[str, ...]:
-        """Per row, the reason of its last fault (``""`` if none), as :attr:`PID.last_fault`."""
+        """Per row, the reason of its last fault (``""`` if none), as ``PID.last_fault``."""
         return tuple(_FAULTS[c] for c in self._fault_code.tolist())
 
     @property
@@ -792,7 +792,7 @@ class BatchPID:
         return self._last_output
 
     @property
-    def saturation(self) -> npt.NDArray[np.int8]:
+    def saturation(self) -> NDArray[np.int8]:
         """+1 where the last command was held at its upper bound, -1 at its lower, else 0."""
         return _frozen(np.sign(self._sat_now()).astype(np.int8))
 
@@ -829,7 +829,7 @@ class BatchPID:
 
     # ------------------------------------------------------------------ modes and feedback
 
-    def _mask(self, name: str, value: object) -> npt.NDArray[np.bool_]:
+    def _mask(self, name: str, value: object) -> NDArray[np.bool_]:
         # a flag for every row, or an array of flags
         if value is True or value is False:
             return np.full(self._n, value)
@@ -852,7 +852,7 @@ class BatchPID:
         return a
 
     @property
-    def auto_mode(self) -> npt.NDArray[np.bool_]:
+    def auto_mode(self) -> NDArray[np.bool_]:
         """Per row, ``True`` in automatic mode; assigning is ``set_auto_mode(value)``."""
         return _frozen(self._auto.copy())
 
@@ -861,7 +861,7 @@ class BatchPID:
         self.set_auto_mode(enabled)
 
     @property
-    def integrator_hold(self) -> npt.NDArray[np.bool_]:
+    def integrator_hold(self) -> NDArray[np.bool_]:
         """Per row, while true the integral is frozen; assign a flag or an array of flags."""
         return _frozen(self._hold.copy())
 
@@ -986,7 +986,7 @@ class BatchPID:
         self._sat_dir = np.where(good, direction, self._sat_dir)
         self._flags()
 
-    def _end_track(self, rows: npt.NDArray[np.bool_]) -> None:
+    def _end_track(self, rows: NDArray[np.bool_]) -> None:
         self._sat_dir = np.where(rows, self._sat_sticky, self._sat_dir)
         self._track_pending = self._track_pending & ~rows
         self._gap = np.where(rows, 0.0, self._gap)
@@ -1328,7 +1328,7 @@ class BatchPID:
         at_lo = np.asarray(lo != out_lo, dtype=np.int8)
         return up * (1 + at_hi) - down * (1 + at_lo)
 
-    def _sat_now(self) -> npt.NDArray[np.int8]:
+    def _sat_now(self) -> NDArray[np.int8]:
         # the saturation codes of the last update (computed when read: the law never reads them)
         pending = self._sat_pending
         if pending is not None:
@@ -1339,7 +1339,7 @@ class BatchPID:
     def _slow_commit(
         self,
         code: Any,
-        finite: npt.NDArray[np.bool_],
+        finite: NDArray[np.bool_],
         sp: Any,
         m: Any,
         rate: Any,
@@ -1349,11 +1349,11 @@ class BatchPID:
         integral: Array,
         unsat: Array,
         out: Array,
-        sat: npt.NDArray[np.int8],
+        sat: NDArray[np.int8],
         gap: Array | None,
         lo: Array,
         hi: Array,
-        has_prev: npt.NDArray[np.bool_],
+        has_prev: NDArray[np.bool_],
         stalled: Any,
     ) -> Array:
         # some row faulted, or its command is not finite: PID._nonfinite per row, then a masked
@@ -1429,8 +1429,8 @@ class BatchPID:
         m: Array,
         rate: Any,
         ff: Array,
-        has_prev: npt.NDArray[np.bool_],
-    ) -> npt.NDArray[np.int8]:
+        has_prev: NDArray[np.bool_],
+    ) -> NDArray[np.int8]:
         # PID._bad_sample per row: why the sample is bad (a code), or 0
         n = self._n
         reason = np.zeros(n, dtype=np.int8)

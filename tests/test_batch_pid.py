@@ -525,3 +525,40 @@ def test_every_bad_value_of_the_pid_sweep_is_refused_alike(name: str, value: obj
 def test_clock_is_not_a_batch_keyword() -> None:
     with pytest.raises(TypeError, match="clock"):
         BatchPID(1.0, n=2, clock=lambda: 0.0)  # type: ignore[call-arg]
+
+
+def test_the_call_form_and_the_other_settable_options_match_the_scalar_pids() -> None:
+    # the stored setpoint (pid(measurement, dt)), and the settable options the random streams
+    # above do not change, changed mid-run
+    cfg: dict[str, Any] = {
+        "n": 3,
+        "kp": np.array([1.0, 2.0, 3.0]),
+        "ki": 2.0,
+        "kd": 0.05,
+        "setpoint": np.array([0.5, -0.5, 1.0]),
+        "output_limits": (-1.0, 1.0),
+        "anti_windup": "back_calculation",
+        "derivative_cutoff_hz": 30.0,
+    }
+    batch = BatchPID(**cfg)
+    pids = scalar_pids(cfg)
+    rng = np.random.default_rng(3)
+    changes: list[tuple[str, Any]] = [
+        ("setpoint", np.array([1.0, 0.0, -1.0])),
+        ("derivative_cutoff_hz", np.array([5.0, 50.0, 500.0])),
+        ("output_rate_limit", 20.0),
+        ("tracking_time", np.array([0.1, 0.5, 2.0])),
+        ("max_dt", 0.02),
+        ("integral_limits", (-0.5, np.array([0.2, 0.5, 0.8]))),
+    ]
+    for step in range(120):
+        if step % 20 == 10:
+            name, value = changes[step // 20]
+            setattr(batch, name, value)
+            for i, pid in enumerate(pids):
+                setattr(pid, name, _row(value, i))
+        m = rng.normal(0.0, 1.0, 3)
+        dt = 0.05 if step % 17 == 0 else 0.01  # a stall, once max_dt is set
+        _same(batch(m, dt), [pid(float(m[i]), dt) for i, pid in enumerate(pids)], "call form")
+        _check_state(batch, pids, exact=True)
+    assert batch.stall_count.tolist() == [p.stall_count for p in pids] != [0, 0, 0]

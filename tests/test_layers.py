@@ -36,6 +36,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     ("plots", ("robustpid.plotting",)),
     ("controllers", ("robustpid.controllers",)),
     ("sim", ("robustpid.sim",)),
+    ("bench", ("robustpid.batch.pendulum",)),  # the benchmark's episodes, batched
     ("batch", ("robustpid.batch",)),
     ("tuning", ("robustpid.tuning",)),
     ("analysis", ("robustpid.analysis",)),

@@ -47,6 +47,7 @@ PUBLIC = (
     "robustpid.realtime",
     "robustpid.controllers",
     "robustpid.analysis",
+    "robustpid.batch",
     "robustpid.sim.mujoco_bridge",
 )
 #: Code spans that look like names but are not robustpid's API (symbols, the write-up's and

@@ -2,9 +2,21 @@
 
 :class:`BatchPID` runs N copies of :class:`robustpid.PID`'s law, one per row, with the same
 options, the same anti-windup and the same fault policy per row; each row returns what a scalar
-``PID`` with that row's settings returns for that row's inputs.
+``PID`` with that row's settings returns for that row's inputs. The batched plants
+(:class:`BatchPendulum`, :class:`BatchCartPole`, :class:`BatchAltitude`,
+:class:`BatchDCMotor`) step N plants with a column of parameters each, every column equal to the
+scalar plant's RK4 step. :mod:`robustpid.batch.pendulum` runs whole benchmark episodes of the
+pendulum rig together (it belongs to the benchmark layer, so it is not imported here).
 """
 
 from robustpid.batch.pid import BatchPID, BatchPIDComponents
+from robustpid.batch.plants import BatchAltitude, BatchCartPole, BatchDCMotor, BatchPendulum
 
-__all__ = ["BatchPID", "BatchPIDComponents"]
+__all__ = [
+    "BatchAltitude",
+    "BatchCartPole",
+    "BatchDCMotor",
+    "BatchPID",
+    "BatchPIDComponents",
+    "BatchPendulum",
+]

@@ -180,7 +180,7 @@ def _on_dask(
                 n_workers=workers,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=":0",  # no fixed port: another cluster may hold 8787
                 silence_logs=logging.ERROR,
             )
             client = Client(cluster)

@@ -1,12 +1,15 @@
 """The batched rigs against the scalar simulator: each episode equal to its scalar run.
 
-Covered: the default closed loops of the altitude axis (height PID with hover feed-forward,
-output and slew limits, the vertical speed as the derivative, the noisy range sensor, the
-lagged thrust motors) and of the DC motor (position PID with output and slew limits and the
-derivative filter, the quantising encoder, the saturating driver, quasi-static and with an
-inductance), with per-episode seeds, rig numbers, PID settings and setpoints, and an episode
-that diverges. Every recorded array is compared bit for bit (the same operations in the same
-order), and the figures with :func:`robustpid.sim.result_metrics`.
+Covered: the default closed loops of
+- the cart-pole: its cascade (two levels at two rates, a reverse-acting inner level,
+  saturation passed outwards), the quantising encoders, the force-limited drive;
+- the altitude axis: the height PID with hover feed-forward, output and slew limits and the
+  vertical speed as its derivative, the noisy range sensor, the lagged thrust motors;
+- the DC motor: the position PID with output and slew limits and a derivative filter, the
+  quantising encoder, the saturating driver, quasi-static and with an inductance;
+with per-episode seeds, rig numbers, PID settings and setpoints, and an episode that diverges.
+Every recorded array is compared bit for bit (the same operations in the same order), and the
+figures with :func:`robustpid.sim.result_metrics`.
 """
 
 from __future__ import annotations
@@ -171,3 +174,31 @@ def test_bad_arguments() -> None:
         simulate_batch("altitude", [0, 1], gains=[{"derivative_cutoff_hz": 9.0}, None], seconds=0.1)
     with pytest.raises(ValueError, match="setpoint"):
         simulate_batch("altitude", [0, 1], setpoint=np.array([1.0, 2.0, 3.0]), seconds=0.1)
+
+
+def test_cartpole_cascade_per_episode_rigs_and_gains() -> None:
+    # the cascade (position -> pole angle -> force, reverse-acting pole level, two rates,
+    # saturation passed outwards) with per-episode plants, drives, encoders and level gains;
+    # the tight force limit of episode 2 saturates the pole level, so the position level is
+    # told not to wind that way
+    seeds = [0, 1, 2]
+    params: list[Mapping[str, Any] | None] = [
+        None,
+        {"pole_mass": 0.15, "force_limit": 8.0},
+        {"cart_friction": 0.3, "encoder_counts": 1024},
+    ]
+    gains: list[Mapping[str, Any] | None] = [
+        None,
+        {"pole.kd": 12.0},
+        {"position.kp": 0.08, "pole.output_limits": (-2.5, 2.5)},
+    ]
+    result = simulate_batch("cartpole", seeds, params, gains=gains, seconds=3.0)
+    _check(result, "cartpole", seeds, 3.0, params, gains)
+    figures = result.metrics()
+    assert figures[2]["cart.pole.saturated_share"] > 0.0
+    assert figures[0]["cart.pole.saturated_share"] == 0.0
+
+
+def test_cascade_gains_name_their_level() -> None:
+    with pytest.raises(ValueError, match=r"<level>\.<keyword>"):
+        simulate_batch("cartpole", [0], gains=[{"kp": 1.0}], seconds=0.1)

@@ -30,13 +30,17 @@ from robustpid import _validate
 from robustpid.batch.parts import BatchActuator, BatchSensor, NoiseBlocks, draw_noise
 from robustpid.batch.pid import BatchPID
 from robustpid.batch.plants import BatchAltitude, BatchCartPole, BatchDCMotor, BatchPendulum
+from robustpid.cascade import Cascade, Level
+from robustpid.controllers import cartpole_cascade
 from robustpid.pid import PID
 from robustpid.sim import rigs as _rigs
-from robustpid.sim.core import PIDLoop, SimResult, Simulator, result_metrics
+from robustpid.sim.core import CascadeLoop, PIDLoop, SimResult, Simulator, result_metrics
 from robustpid.sim.parts import Actuator, Sensor, steps
 
 __all__ = [
     "BATCH_RIGS",
+    "BatchCascadeLoop",
+    "BatchLevel",
     "BatchPIDLoop",
     "BatchResult",
     "BatchSimulator",
@@ -133,6 +137,10 @@ class BatchPIDLoop:
         self._sp: Any = 0.0
         self._m = np.zeros(self.n)
 
+    def scorer(self) -> Any:
+        """What :func:`robustpid.sim.result_metrics` asks of the loop: its name."""
+        return _Loop(self.name)
+
     def bind(self, output_names: Sequence[str], input_names: Sequence[str]) -> None:
         """Find the signals among the plant's outputs and inputs.
 
@@ -191,6 +199,187 @@ class BatchPIDLoop:
         out[7] = c.saturated
 
 
+@dataclass(frozen=True)
+class BatchLevel:
+    """One level of a :class:`BatchCascadeLoop` (the batched :class:`robustpid.Level`).
+
+    Parameters
+    ----------
+    name : str
+        The level's name (its recorded signals are ``"<loop>.<name>.<signal>"``).
+    pid : BatchPID
+        Its controllers, one row per episode.
+    rate_hz : float
+        Its rate [Hz]; the fastest level's rate is a whole multiple of it.
+    reverse : bool
+        Reverse acting (setpoint, measurement and rate negated), as on :class:`robustpid.Level`.
+    """
+
+    name: str
+    pid: BatchPID
+    rate_hz: float
+    reverse: bool = False
+
+
+class BatchCascadeLoop:
+    """A chain of batched levels on one plant input: :class:`robustpid.sim.CascadeLoop`, batched.
+
+    Each row of the levels' PIDs is one episode's :class:`robustpid.Cascade`: each level's
+    output is the next one's setpoint (held between its ticks), and saturation passes outwards
+    (per row) as there. The simulator ticks it at the fastest level's rate.
+
+    Parameters
+    ----------
+    levels : sequence of BatchLevel
+        The chain, outermost first.
+    measurements : sequence of str
+        The plant output each level regulates, outermost first.
+    command : str
+        The plant input the innermost level drives.
+    setpoint : float, numpy.ndarray or callable
+        The outermost target: a number, one per episode, or a function of time [s].
+    rates : sequence of str or None, or None
+        Per level, an output used as that level's measured rate, or ``None``.
+    name : str
+        Prefix of the recorded signals.
+    """
+
+    def __init__(
+        self,
+        levels: Sequence[BatchLevel],
+        measurements: Sequence[str],
+        command: str,
+        setpoint: BatchSignal = 0.0,
+        rates: Sequence[str | None] | None = None,
+        name: str = "cascade",
+    ) -> None:
+        self.levels = list(levels)
+        if not self.levels or not all(isinstance(lv, BatchLevel) for lv in self.levels):
+            raise TypeError(f"levels must be a non-empty sequence of BatchLevel, got {levels!r}")
+        k = len(self.levels)
+        if len(measurements) != k or (rates is not None and len(rates) != k):
+            raise ValueError(f"one measurement (and rate or None) per level: {k} levels")
+        self.n = self.levels[0].pid.n
+        if any(lv.pid.n != self.n for lv in self.levels):
+            raise ValueError("every level must have one row per episode")
+        self.measurements = [_validate.name("measurement", m) for m in measurements]
+        self.rates = (
+            None
+            if rates is None
+            else [None if r is None else _validate.name("rate", r) for r in rates]
+        )
+        self.command = _validate.name("command", command)
+        self.setpoint = _per_episode("setpoint", setpoint, self.n)
+        self.name = _validate.name("name", name)
+        self.rate_hz = max(
+            _validate.positive(f"level {lv.name!r} rate_hz", lv.rate_hz) for lv in self.levels
+        )
+        self._dividers = [
+            _validate.divider(f"level {lv.name!r} rate_hz", lv.rate_hz, "the fastest", self.rate_hz)
+            for lv in self.levels
+        ]
+        signals = ("setpoint", "measurement", "output", "p", "i", "d", "saturated")
+        self.record_names = ("setpoint", *(f"{lv.name}.{s}" for lv in self.levels for s in signals))
+        self._iy: list[int] = []
+        self._ir: list[int | None] = []
+        self._iu = 0
+        self.reset()
+
+    def bind(self, output_names: Sequence[str], input_names: Sequence[str]) -> None:
+        """Find the signals among the plant's outputs and inputs.
+
+        Parameters
+        ----------
+        output_names, input_names : sequence of str
+            The plant's outputs and inputs, in order.
+        """
+        self._iy = [_index("output", m, output_names) for m in self.measurements]
+        self._ir = [
+            None if r is None else _index("output", r, output_names)
+            for r in (self.rates or [None] * len(self.levels))
+        ]
+        self._iu = _index("input", self.command, input_names)
+
+    def reset(self) -> None:
+        """Reset every level (as :meth:`robustpid.Cascade.reset`)."""
+        n = self.n
+        self._count = 0
+        self._dt_sum = [0.0] * len(self.levels)
+        self._blocked = [np.zeros(n, dtype=np.int8) for _ in self.levels]
+        self._sp_lv: list[Any] = [0.0] * len(self.levels)
+        self._m_lv: list[Any] = [0.0] * len(self.levels)
+        self._out: list[Any] = []
+        for lv in self.levels:
+            lv.pid.reset()
+            self._out.append(lv.pid.last_output)
+        self._sp: Any = 0.0
+
+    def step(self, t: float, dt: float, y: np.ndarray, u: np.ndarray) -> None:
+        """One tick of the fastest level (the operations of :meth:`robustpid.Cascade.update`).
+
+        Parameters
+        ----------
+        t : float
+            Time of the tick [s].
+        dt : float
+            Time since the previous tick [s].
+        y : numpy.ndarray
+            Measured outputs, ``(n_outputs, N)``.
+        u : numpy.ndarray
+            Commands, ``(n_inputs, N)``; the loop writes its row.
+        """
+        sp = self._sp = _at(self.setpoint, t)
+        count = self._count
+        self._count = count + 1
+        for i, lv in enumerate(self.levels):
+            self._dt_sum[i] += dt
+            if count % self._dividers[i] == 0:
+                m = y[self._iy[i]]
+                ir = self._ir[i]
+                r = None if ir is None else y[ir]
+                if lv.reverse:
+                    out = lv.pid.update(
+                        -sp, -m, self._dt_sum[i], measurement_rate=None if r is None else -r
+                    )
+                else:
+                    out = lv.pid.update(sp, m, self._dt_sum[i], measurement_rate=r)
+                self._sp_lv[i], self._m_lv[i], self._out[i] = sp, m, out
+                self._dt_sum[i] = 0.0
+            sp = self._out[i]
+        blocked: np.ndarray = np.zeros(self.n, dtype=np.int8)
+        for i in reversed(range(len(self.levels))):
+            lv = self.levels[i]
+            if not np.array_equal(blocked, self._blocked[i]):
+                # (rows whose flag is unchanged get it again: no effect without tracking)
+                self._blocked[i] = blocked
+                lv.pid.set_saturation(blocked)
+            own = lv.pid.saturation
+            direction = np.where(own != 0, own, blocked).astype(np.int8)
+            blocked = -direction if lv.reverse else direction
+        u[self._iu] = sp
+
+    def record(self, out: np.ndarray) -> None:
+        """Write the recorded signals into ``out`` (``(len(record_names), N)``).
+
+        Parameters
+        ----------
+        out : numpy.ndarray
+            The row block of one recorded tick.
+        """
+        out[0] = self._sp
+        row = 1
+        for i, lv in enumerate(self.levels):
+            c = lv.pid.components
+            for v in (self._sp_lv[i], self._m_lv[i], self._out[i], c.p, c.i, c.d, c.saturated):
+                out[row] = v
+                row += 1
+
+    def scorer(self) -> Any:
+        """A scalar :class:`robustpid.sim.CascadeLoop` of the same names, for its figures."""
+        levels = [Level(lv.name, PID(1.0), lv.rate_hz, reverse=lv.reverse) for lv in self.levels]
+        return CascadeLoop(Cascade(levels), self.measurements, self.command, name=self.name)
+
+
 def _index(kind: str, name: str, names: Sequence[str]) -> int:
     if name not in names:
         raise ValueError(f"unknown {kind} {name!r}; the plant has {tuple(names)}")
@@ -228,8 +417,9 @@ class BatchResult:
         Per episode, the time [s] at which its state was found non-finite, or ``None``.
     divergence : list of str or None
         Per episode, why it diverged (the scalar simulator's message), or ``None``.
-    loops : tuple of str
-        The controllers' names.
+    scorers : tuple
+        Per controller, what :func:`robustpid.sim.result_metrics` asks of it (its name, and
+        a cascade's ``metrics``).
     """
 
     plant: str
@@ -247,7 +437,7 @@ class BatchResult:
     wall_s: float
     diverged_at: list[float | None] = field(default_factory=list)
     divergence: list[str | None] = field(default_factory=list)
-    loops: tuple[str, ...] = ()
+    scorers: tuple[Any, ...] = ()
 
     @property
     def n(self) -> int:
@@ -293,8 +483,8 @@ class BatchResult:
 
     def metrics(self) -> list[dict[str, Any]]:
         """Per episode, :func:`robustpid.sim.result_metrics` of its run (the same figures)."""
-        # result_metrics reads only the controllers' names (a PID loop has no metrics method)
-        sim = cast(Simulator, _Named([_Loop(name) for name in self.loops]))
+        # result_metrics reads only the controllers' names and metrics methods
+        sim = cast(Simulator, _Named(list(self.scorers)))
         return [result_metrics(sim, self.episode(j)) for j in range(self.n)]
 
 
@@ -305,7 +495,7 @@ class _Loop:
 
 @dataclass
 class _Named:
-    controllers: list[_Loop]
+    controllers: list[Any]
 
 
 def _outputs(plant: BatchPlant, x: np.ndarray, ua: np.ndarray) -> np.ndarray:
@@ -322,7 +512,7 @@ class BatchSimulator:
     ----------
     plant : BatchAltitude, BatchDCMotor, BatchCartPole or BatchPendulum
         The plants, one column per episode.
-    controllers : sequence of BatchPIDLoop
+    controllers : sequence of BatchPIDLoop or BatchCascadeLoop
         The loops, each with one row per episode, each at a rate dividing ``physics_hz``.
     physics_hz : float
         The physics (RK4) rate [Hz].
@@ -350,7 +540,7 @@ class BatchSimulator:
     def __init__(
         self,
         plant: BatchPlant,
-        controllers: Sequence[BatchPIDLoop],
+        controllers: Sequence[BatchPIDLoop | BatchCascadeLoop],
         *,
         physics_hz: float = 1000.0,
         actuators: Mapping[str, Sequence[Actuator]] | None = None,
@@ -367,8 +557,8 @@ class BatchSimulator:
         self.physics_hz = _validate.positive("physics_hz", physics_hz)
         self.controllers = list(controllers)
         for i, c in enumerate(self.controllers):
-            if not isinstance(c, BatchPIDLoop):
-                raise TypeError(f"controllers[{i}] must be a BatchPIDLoop, got {c!r}")
+            if not isinstance(c, (BatchPIDLoop, BatchCascadeLoop)):
+                raise TypeError(f"controllers[{i}] must be a batched loop, got {c!r}")
             if c.n != self.n:
                 raise ValueError(f"controllers[{i}] has {c.n} rows for {self.n} episodes")
             c.bind(plant.output_names, plant.input_names)
@@ -544,7 +734,7 @@ class BatchSimulator:
             wall_s=wall,
             diverged_at=diverged_at,
             divergence=divergence,
-            loops=tuple(c.name for c in self.controllers),
+            scorers=tuple(c.scorer() for c in self.controllers),
         )
 
     def _step(self, x: np.ndarray, ua: np.ndarray, w: np.ndarray, h: float) -> None:
@@ -577,17 +767,24 @@ class BatchSimulator:
 
 @dataclass(frozen=True)
 class _Setup:
-    # a rig's default closed loop (robustpid.sim.setups), written once for both simulators
-    loop: str  # the rig's loop the PID closes
-    pid: Callable[[Any], dict[str, Any]]  # the PID's keywords, from the nominal rig
+    # a rig's default closed loop (robustpid.sim.setups), written once for both simulators:
+    # its levels (one for a single PID) as (name, PID keywords, rate [Hz], reverse), from
+    # the nominal rig
+    levels: Callable[[Any], list[tuple[str, dict[str, Any], float, bool]]]
+    measurements: tuple[str, ...]
+    rates: tuple[str | None, ...]
+    command: str
+    name: str
     setpoint: Callable[[], Callable[[float], float]]
     plant: Callable[[Sequence[Any]], BatchPlant]  # the batched plant of the varied rigs
+    outputs: tuple[str, ...] | None  # the outputs read through the rig's sensors (None: all)
+    cascade: bool = False
 
 
-def _altitude_pid(rig: _rigs.AltitudeRig) -> dict[str, Any]:
+def _altitude_levels(rig: _rigs.AltitudeRig) -> list[tuple[str, dict[str, Any], float, bool]]:
     p = rig.params
     kp, ki, kd = rig.setup_gains()
-    return {
+    kw = {
         "kp": kp,
         "ki": ki,
         "kd": kd,
@@ -595,12 +792,13 @@ def _altitude_pid(rig: _rigs.AltitudeRig) -> dict[str, Any]:
         "feedforward": p.hover_thrust,
         "output_rate_limit": 5.0,
     }
+    return [("height", kw, rig.control_hz, False)]
 
 
-def _dc_motor_pid(rig: _rigs.DCMotorRig) -> dict[str, Any]:
+def _dc_motor_levels(rig: _rigs.DCMotorRig) -> list[tuple[str, dict[str, Any], float, bool]]:
     kp, ki, kd = rig.position_gains()
     v = rig.voltage_limit
-    return {
+    kw = {
         "kp": kp,
         "ki": ki,
         "kd": kd,
@@ -608,25 +806,57 @@ def _dc_motor_pid(rig: _rigs.DCMotorRig) -> dict[str, Any]:
         "output_rate_limit": 2000.0,
         "derivative_cutoff_hz": rig.position_cutoff_hz,
     }
+    return [("position", kw, rig.control_hz, False)]
 
 
+def _cartpole_levels(rig: _rigs.CartPoleRig) -> list[tuple[str, dict[str, Any], float, bool]]:
+    # robustpid.controllers.cartpole_cascade's levels: their gains and limits
+    # (tests/test_batch_rigs.py pins the default run to robustpid.sim's)
+    out = []
+    for lv in cartpole_cascade(force_limit=rig.force_limit).levels:
+        pid = lv.pid
+        kw = {"kp": pid.kp, "ki": pid.ki, "kd": pid.kd, "output_limits": pid.output_limits}
+        out.append((lv.name, kw, lv.rate_hz, lv.reverse))
+    return out
+
+
+_ALT, _DCM = _rigs.ALTITUDE.loop("height"), _rigs.DC_MOTOR.loop("position")
 _SETUPS: dict[str, _Setup] = {
     "altitude": _Setup(
-        "height",
-        _altitude_pid,
+        _altitude_levels,
+        (_ALT.measurement,),
+        (_ALT.rate_output,),
+        _ALT.command,
+        _ALT.name,
         lambda: steps((0, 1.0), (5, 1.5)),
         lambda rigs: BatchAltitude([r.params for r in rigs]),
+        _ALT.outputs,
     ),
     "dc_motor": _Setup(
-        "position",
-        _dc_motor_pid,
+        _dc_motor_levels,
+        (_DCM.measurement,),
+        (_DCM.rate_output,),
+        _DCM.command,
+        _DCM.name,
         lambda: steps((0, 0.0), (0.1, 1.0), (0.6, -1.0)),
         lambda rigs: BatchDCMotor([r.params for r in rigs]),
+        _DCM.outputs,
+    ),
+    "cartpole": _Setup(
+        _cartpole_levels,
+        ("x", "theta"),
+        ("x_dot", "theta_dot"),
+        "force",
+        "cart",
+        lambda: steps((0, 0.0), (1, 1.0)),
+        lambda rigs: BatchCartPole([r.params for r in rigs]),
+        None,
+        cascade=True,
     ),
 }
 
-#: The rigs :func:`simulate_batch` runs: their default loops are single PIDs
-#: (:mod:`robustpid.sim.setups`).
+#: The rigs :func:`simulate_batch` runs: their default loops (:mod:`robustpid.sim.setups`)
+#: are a single PID (altitude, DC motor) or a cascade (cart-pole).
 BATCH_RIGS: tuple[str, ...] = tuple(_SETUPS)
 
 
@@ -689,11 +919,24 @@ def _episodes(name: str, values: Sequence[Any] | None, n: int) -> list[Any]:
     return list(values)
 
 
-def _pid_keywords(rig: Any, setup: _Setup, gains: Mapping[str, Any] | None) -> dict[str, Any]:
-    kw = setup.pid(rig)
-    if gains:
-        kw.update(gains)
-    return kw
+def _levels(
+    nominal: Any, setup: _Setup, gains: Mapping[str, Any] | None
+) -> list[tuple[str, dict[str, Any], float, bool]]:
+    # the levels with an episode's PID keywords in place (a cascade's as "<level>.<keyword>")
+    levels = setup.levels(nominal)
+    for key, value in (gains or {}).items():
+        if setup.cascade:
+            level, _, keyword = str(key).partition(".")
+            names = [name for name, _, _, _ in levels]
+            if level not in names or not keyword:
+                raise ValueError(
+                    f"gains of a cascade are '<level>.<keyword>' with a level of {names}, "
+                    f"got {key!r}"
+                )
+            levels[names.index(level)][1][keyword] = value
+        else:
+            levels[0][1][key] = value
+    return levels
 
 
 def reference_simulator(
@@ -717,7 +960,8 @@ def reference_simulator(
     params : mapping or None
         The episode's rig numbers (:func:`vary_rig`): the plant, actuators and sensors.
     gains : mapping or None
-        The episode's PID keywords replacing the default loop's (``kp``, ``output_limits``...).
+        The episode's PID keywords replacing the default loop's (``kp``, ``output_limits``...;
+        for the cart-pole's cascade ``"<level>.<keyword>"``: ``"pole.kd"``).
     setpoint : float, callable or None
         The setpoint; ``None``: the setup's schedule.
     record_hz : float or None
@@ -725,19 +969,28 @@ def reference_simulator(
     """
     setup, nominal = _setup(rig)
     varied = vary_rig(nominal, params)
-    loop = nominal.loop(setup.loop)
-    pid = PID(**_pid_keywords(nominal, setup, gains))
+    levels = _levels(nominal, setup, gains)
     sp = setup.setpoint() if setpoint is None else setpoint
-    ctrl = PIDLoop(
-        pid,
-        loop.measurement,
-        loop.command,
-        sp,
-        rate_hz=nominal.control_hz,
-        rate_output=loop.rate_output,
-        name=loop.name,
-    )
-    sim = varied.simulator([ctrl], outputs=loop.outputs, seed=seed, record_hz=record_hz)
+    ctrl: Any
+    if setup.cascade:
+        cascade = Cascade(
+            [Level(name, PID(**kw), rate, reverse=rev) for name, kw, rate, rev in levels]
+        )
+        ctrl = CascadeLoop(
+            cascade, setup.measurements, setup.command, sp, rates=setup.rates, name=setup.name
+        )
+    else:
+        ((_, kw, rate, _),) = levels
+        ctrl = PIDLoop(
+            PID(**kw),
+            setup.measurements[0],
+            setup.command,
+            sp,
+            rate_hz=rate,
+            rate_output=setup.rates[0],
+            name=setup.name,
+        )
+    sim = varied.simulator([ctrl], outputs=setup.outputs, seed=seed, record_hz=record_hz)
     return sim, [0.0] * len(sim.plant.state_names)
 
 
@@ -745,7 +998,7 @@ def _stack(values: list[Any]) -> Any:
     # one keyword over the episodes: the value itself when all agree, else an array (a pair:
     # a pair of arrays)
     first = values[0]
-    if all(v == first for v in values[1:]) if not isinstance(first, np.ndarray) else False:
+    if all(v == first for v in values[1:]):
         return first
     if isinstance(first, tuple):
         return tuple(_stack([v[i] for v in values]) for i in range(len(first)))
@@ -778,22 +1031,23 @@ def simulate_batch(
     Parameters
     ----------
     rig : str
-        One of :data:`BATCH_RIGS` (``"altitude"``, ``"dc_motor"``).
+        One of :data:`BATCH_RIGS` (``"altitude"``, ``"dc_motor"``, ``"cartpole"``).
     seeds : sequence of int
         One seed per episode (N = its length).
     params : sequence of mapping or None
         Per episode, rig numbers to change (:func:`vary_rig`: ``{"mass": 0.03}``,
         ``{"range_noise": 0.01}``), or ``None`` for the nominal rig. The rates stay the rig's.
     gains : sequence of mapping or None
-        Per episode, PID keywords replacing the default loop's (``{"kp": 0.5}``); a setting
-        must be a number for all episodes or ``None`` for all.
+        Per episode, PID keywords replacing the default loop's (``{"kp": 0.5}``; the
+        cart-pole's cascade: ``{"pole.kd": 12.0}``); a setting must be a number for all
+        episodes or ``None`` for all.
     seconds : float
         Simulated time [s].
     setpoint : float, numpy.ndarray, callable or None
-        The setpoint: a number, one per episode, or a function of time; ``None``: the setup's
-        schedule.
+        The (outermost) setpoint: a number, one per episode, or a function of time; ``None``:
+        the setup's schedule.
     record_hz : float or None
-        Recording rate [Hz]; ``None``: the control rate.
+        Recording rate [Hz]; ``None``: the control rate (the fastest level's).
 
     Returns
     -------
@@ -815,27 +1069,36 @@ def simulate_batch(
         raise ValueError("seeds: at least one episode")
     rigs = [vary_rig(nominal, p) for p in _episodes("params", params, n)]
     for r in rigs:
-        for rate in ("physics_hz", "control_hz"):
-            if getattr(r, rate, None) != getattr(nominal, rate, None):
-                raise ValueError(f"{rate} cannot vary between episodes")
-    kws = [_pid_keywords(nominal, setup, g) for g in _episodes("gains", gains, n)]
-    keys = set(kws[0])
-    if any(set(k) != keys for k in kws):
-        raise ValueError("gains: every episode must set the same PID keywords")
-    pid = BatchPID(n=n, **{key: _stack([k[key] for k in kws]) for key in keys})
-    loop = nominal.loop(setup.loop)
+        for fixed in ("physics_hz", "control_hz"):
+            if getattr(r, fixed, None) != getattr(nominal, fixed, None):
+                raise ValueError(f"{fixed} cannot vary between episodes")
+    per_episode = [_levels(nominal, setup, g) for g in _episodes("gains", gains, n)]
+    batch_levels = []
+    for i, (name, kw, rate, rev) in enumerate(per_episode[0]):
+        kws = [levels[i][1] for levels in per_episode]
+        if any(set(k) != set(kw) for k in kws):
+            raise ValueError("gains: every episode must set the same PID keywords")
+        pid = BatchPID(n=n, **{key: _stack([k[key] for k in kws]) for key in kw})
+        batch_levels.append(BatchLevel(name, pid, rate, rev))
     sp: Any = setup.setpoint() if setpoint is None else setpoint
-    ctrl = BatchPIDLoop(
-        pid,
-        loop.measurement,
-        loop.command,
-        sp,
-        rate_hz=nominal.control_hz,
-        rate_output=loop.rate_output,
-        name=loop.name,
-    )
+    ctrl: BatchPIDLoop | BatchCascadeLoop
+    if setup.cascade:
+        ctrl = BatchCascadeLoop(
+            batch_levels, setup.measurements, setup.command, sp, setup.rates, name=setup.name
+        )
+    else:
+        (lv,) = batch_levels
+        ctrl = BatchPIDLoop(
+            lv.pid,
+            setup.measurements[0],
+            setup.command,
+            sp,
+            rate_hz=lv.rate_hz,
+            rate_output=setup.rates[0],
+            name=setup.name,
+        )
     acts = [r.actuators() for r in rigs]
-    sens = [r.sensors(loop.outputs) for r in rigs]
+    sens = [r.sensors(setup.outputs) for r in rigs]
     sim = BatchSimulator(
         setup.plant(rigs),
         [ctrl],

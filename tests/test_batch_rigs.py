@@ -180,7 +180,7 @@ def test_cartpole_cascade_per_episode_rigs_and_gains() -> None:
     # the cascade (position -> pole angle -> force, reverse-acting pole level, two rates,
     # saturation passed outwards) with per-episode plants, drives, encoders and level gains;
     # the tight force limit of episode 2 saturates the pole level, so the position level is
-    # told not to wind that way
+    # told not to wind its integral that way
     seeds = [0, 1, 2]
     params: list[Mapping[str, Any] | None] = [
         None,
@@ -190,7 +190,7 @@ def test_cartpole_cascade_per_episode_rigs_and_gains() -> None:
     gains: list[Mapping[str, Any] | None] = [
         None,
         {"pole.kd": 12.0},
-        {"position.kp": 0.08, "pole.output_limits": (-2.5, 2.5)},
+        {"position.kp": 0.08, "position.ki": 0.02, "pole.output_limits": (-2.5, 2.5)},
     ]
     result = simulate_batch("cartpole", seeds, params, gains=gains, seconds=3.0)
     _check(result, "cartpole", seeds, 3.0, params, gains)

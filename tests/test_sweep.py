@@ -281,6 +281,15 @@ def _children(pid: int) -> set[int]:
     return found
 
 
+def _cpu_s(pid: int) -> float:
+    # user + system CPU time of a process [s] (0 once it is gone)
+    try:
+        fields = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def _alive(pid: int) -> bool:
     try:
         return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
@@ -309,12 +318,16 @@ def test_ctrl_c_ends_the_sweep_and_its_workers_within_a_second(backend: str) -> 
         start_new_session=True,
     )
     workers: set[int] = set()
-    deadline = time.monotonic() + 60
-    while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
-        workers |= _children(proc.pid)
-        time.sleep(0.05)
-    assert len(workers) >= 2, "the sweep started no workers"
-    time.sleep(1.0 if backend == "processes" else 4.0)  # a local cluster starts in ~2 s
+    # the sweep is running once two of its processes have each spent a second of CPU on the
+    # episodes (a signal while a local cluster starts waits until it has started, which a
+    # loaded machine makes slow: the contract is timed from a running sweep)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and proc.poll() is None:
+        workers = _children(proc.pid)
+        if sum(_cpu_s(w) >= 1.0 for w in workers) >= 2:
+            break
+        time.sleep(0.1)
+    assert sum(_cpu_s(w) >= 1.0 for w in workers) >= 2, "the sweep started no workers"
     t0 = time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)  # a terminal's Ctrl-C: the whole process group
     _, err = proc.communicate(timeout=60)

@@ -44,7 +44,7 @@ from robustpid.bench.pendulum import (
     run_episode,
 )
 from robustpid.pid import PID
-from robustpid.sim.parts import Hold, Kick
+from robustpid.sim.parts import Actuator, Hold, Kick
 from robustpid.sim.rigs import Rig
 
 __all__ = ["CHUNK", "run_episodes"]
@@ -61,6 +61,68 @@ BAND = math.radians(1.0)
 
 def _bound(value: float | None, default: float) -> float:
     return default if value is None else value
+
+
+class _Noise(NoiseBlocks):
+    # robustpid.batch.parts.NoiseBlocks' numbers, drawn faster: each episode's block into a
+    # contiguous row of a (N, block) array (the generator writes it in place, then it is
+    # scaled in place: the same normals times the same std), a read being the strided column
+
+    def __init__(
+        self,
+        rngs: Sequence[np.random.Generator],
+        stds: Sequence[float],
+        n_reads: int,
+        block: int = 4096,
+    ) -> None:
+        self._rngs = list(rngs)
+        self._stds = [float(s) for s in stds]
+        self.n_reads = n_reads
+        self.block = max(1, min(int(block), n_reads))
+        self._start = -self.block
+        self._cols = np.zeros((len(self._rngs), self.block))
+
+    def row(self, i: int) -> np.ndarray:
+        off = i - self._start
+        if off >= self.block:
+            self._start = start = i - i % self.block
+            size = min(self.block, self.n_reads - start)
+            cols = self._cols
+            mul = np.multiply
+            for col, (rng, std) in enumerate(zip(self._rngs, self._stds, strict=True)):
+                if std:
+                    r = cols[col, :size]
+                    rng.standard_normal(out=r)
+                    mul(r, std, out=r)
+            off = i - start
+        return self._cols[:, off]
+
+
+class _Motor:
+    # robustpid.batch.parts.BatchActuator for the rigs' motor (saturation and lag, no dead
+    # zone, no rate limit), the same operations with fewer passes: the output is written in
+    # place; it starts at 0 (within the limits, as BatchActuator.reset(0.0) puts it)
+
+    @staticmethod
+    def fits(actuators: Sequence[Actuator]) -> bool:
+        return all(a.dead_zone == 0.0 and a.rate_limit is None and a.lag_s for a in actuators)
+
+    def __init__(self, actuators: Sequence[Actuator], h: float) -> None:
+        self._lo = np.array([a.lo for a in actuators])
+        self._hi = np.array([a.hi for a in actuators])
+        # the lag's factor as the scalar part computes it
+        self._alpha = np.array([-math.expm1(-h / a.lag_s) for a in actuators])  # type: ignore[operator]
+        self.value = np.minimum(np.maximum(np.zeros(len(actuators)), self._lo), self._hi)
+        self._u = np.empty(len(actuators))
+
+    def apply(self, command: np.ndarray) -> np.ndarray:
+        u, y = self._u, self.value
+        np.maximum(command, self._lo, out=u)
+        np.minimum(u, self._hi, out=u)
+        np.subtract(u, y, out=u)
+        np.multiply(self._alpha, u, out=u)
+        np.add(y, u, out=y)
+        return y
 
 
 class _PIDs:
@@ -454,10 +516,15 @@ def _run_chunk(
             raise ValueError("run_episodes: a noisy encoder is not batched")  # pragma: no cover
     rngs = [np.random.default_rng(seed) for seed in indices]
     stds = [s["omega"].noise_std for s in sensors]
-    noise = NoiseBlocks(rngs, stds, n_reads) if any(stds) else None
+    noise = _Noise(rngs, stds, n_reads) if any(stds) else None
     gyro = BatchSensor([s["omega"] for s in sensors], noise)
-    motor = BatchActuator([r.actuators()["torque"] for r in rigs], h)
-    motor.reset(0.0)
+    torques = [r.actuators()["torque"] for r in rigs]
+    motor: BatchActuator | _Motor
+    if _Motor.fits(torques):
+        motor = _Motor(torques, h)
+    else:
+        motor = BatchActuator(torques, h)
+        motor.reset(0.0)
     plant = BatchPendulum([r.params for r in rigs])
     kicks = BatchKicks(
         [Kick("omega", [t for t, _ in s.pushes], [d for _, d in s.pushes]) for s in schedules],

@@ -73,6 +73,14 @@ class BatchPendulum:
         self._z = [np.empty((3, n)) for _ in range(4)]
         self._acc = np.empty((2, n))
         self._drive, self._s, self._t = np.empty(n), np.empty(n), np.empty(n)
+        # the views the step writes through, made once (a slice per ufunc call costs as much
+        # as a small ufunc)
+        z1, z2, z3, z4 = self._z
+        self._z1_om, self._z1_acc, self._z1_d = z1[1], z1[2], z1[1:3]
+        self._stages = [
+            (z[0:2], z[0], z[1], z[2], prev[1:3]) for z, prev in ((z2, z1), (z3, z2), (z4, z3))
+        ]
+        self._d2, self._d3, self._d4 = z2[1:3], z3[1:3], z4[1:3]
 
     def derivatives(self, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
         """``[omega, d omega/dt]`` per column, shape ``(2, N)``.
@@ -116,24 +124,27 @@ class BatchPendulum:
             add(u, w, out=drive)
         mul(drive, self._inv_i, out=drive)
         # each stage's (theta, omega, acceleration) in one (3, N) array: its rows 1..2 are the
-        # stage's derivative, so a stage's state is one operation on (2, N) rows
-        z1, z2, z3, z4 = self._z
-        z1[0:2] = x
+        # stage's derivative, so a stage's state is one operation on (2, N) rows; the first
+        # stage's theta is x's own
         half = 0.5 * h
-        for z, prev, c in ((z1, None, 0.0), (z2, z1, half), (z3, z2, half), (z4, z3, h)):
-            if prev is not None:
-                add(x, mul(c, prev[1:3], out=z[0:2]), out=z[0:2])
-            # a = gl sin(theta) - bi omega + drive
-            mul(gl, sin(z[0], out=s), out=s)
-            sub(s, mul(bi, z[1], out=t), out=s)
-            add(s, drive, out=z[2])
+        # a = gl sin(theta) - bi omega + drive
+        om1 = self._z1_om
+        om1[:] = x[1]
+        mul(gl, sin(x[0], out=s), out=s)
+        sub(s, mul(bi, om1, out=t), out=s)
+        add(s, drive, out=self._z1_acc)
+        for (state, th, om, acc, prev), c in zip(self._stages, (half, half, h), strict=True):
+            add(x, mul(c, prev, out=state), out=state)
+            mul(gl, sin(th, out=s), out=s)
+            sub(s, mul(bi, om, out=t), out=s)
+            add(s, drive, out=acc)
         # x + h/6 (d1 + 2 (d2 + d3) + d4), on both rows at once
-        acc = self._acc
-        add(z2[1:3], z3[1:3], out=acc)
-        mul(2.0, acc, out=acc)
-        add(z1[1:3], acc, out=acc)
-        add(acc, z4[1:3], out=acc)
-        add(x, mul(h / 6.0, acc, out=acc), out=x)
+        acc2 = self._acc
+        add(self._d2, self._d3, out=acc2)
+        mul(2.0, acc2, out=acc2)
+        add(self._z1_d, acc2, out=acc2)
+        add(acc2, self._d4, out=acc2)
+        add(x, mul(h / 6.0, acc2, out=acc2), out=x)
 
     def outputs(self, x: np.ndarray) -> np.ndarray:
         """``[theta, omega]`` per column (the state itself).

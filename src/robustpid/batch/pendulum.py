@@ -195,9 +195,14 @@ class _PIDs:
             # di > 0: up to the headroom hi - rest, never below where it was; di < 0: down to
             # lo - rest; di == 0 leaves grown == integral, which the first form keeps
             top, bottom = hi - rest, lo - rest
-            up = np.where(grown <= top, grown, np.maximum(integral, top))
-            down = np.where(grown >= bottom, grown, np.minimum(integral, bottom))
-            integral = np.where(di < 0.0, down, up)
+            inside = grown <= top
+            inside &= grown >= bottom
+            if inside.all():
+                integral = grown  # both forms keep grown (NaN is never inside)
+            else:
+                up = np.where(grown <= top, grown, np.maximum(integral, top))
+                down = np.where(grown >= bottom, grown, np.minimum(integral, bottom))
+                integral = np.where(di < 0.0, down, up)
         else:
             integral = integral + self.ki * error * dt
         unsat = rest + integral
@@ -438,8 +443,10 @@ def _metrics(
     fallen = np.flatnonzero(np.abs(theta) > math.radians(rig.fall_deg))
     fall = float(t[fallen[0]]) if len(fallen) else None
     end = fall if fall is not None else float(t[-1])
-    keep = t <= end
-    t, e, u = t[keep], (sp - theta)[keep], applied[keep]
+    e, u = sp - theta, applied
+    if fall is not None:
+        keep = t <= end
+        t, e, u = t[keep], e[keep], u[keep]
     events = [s for s, _ in sched.steps] + [s for s, _ in sched.pushes]
     cuts = [sched.hold_start]
     before = [ev for ev in events if ev < end]
@@ -552,8 +559,10 @@ def _run_chunk(
     u = np.zeros(n)
     ua = motor.value
     n_rec = n_steps // record_every + 1
-    rec_theta = np.empty((n_rec, n))
-    rec_u = np.empty((n_rec, n))
+    # one row per episode (its trace contiguous for the metrics; writing a column per tick
+    # costs what writing a row does, the first touch of the pages)
+    rec_theta = np.empty((n, n_rec))
+    rec_u = np.empty((n, n_rec))
     pinned_before: np.ndarray | None = None
     pinned_after: np.ndarray | None = None
     last_tick = -math.inf
@@ -576,8 +585,8 @@ def _run_chunk(
                 last_tick = t
                 u = ctrl.step(sp, m_theta, m_omega, dt)
             if k % record_every == 0:
-                rec_theta[row] = theta
-                rec_u[row] = ua
+                rec_theta[:, row] = theta
+                rec_u[:, row] = ua
                 row += 1
             if k == n_steps:
                 break
@@ -596,7 +605,7 @@ def _run_chunk(
                 theta[pinned_after] = hold_value[pinned_after]
                 omega[pinned_after] = 0.0
     rec_t = np.arange(0, n_steps + 1, record_every) * h
-    finite = np.asarray(np.isfinite(rec_theta).all(axis=0) & np.isfinite(x).all(axis=0))
+    finite = np.asarray(np.isfinite(rec_theta).all(axis=1) & np.isfinite(x).all(axis=0))
     out = []
     for col in range(n):
         rig, index = rigs[col], indices[col]
@@ -612,8 +621,8 @@ def _run_chunk(
                 schedules[col],
                 rec_t,
                 _setpoint_trace(schedules[col], rec_t),
-                np.ascontiguousarray(rec_theta[:, col]),
-                np.ascontiguousarray(rec_u[:, col]),
+                rec_theta[col],
+                rec_u[col],
             )
         )
     return out

@@ -17,14 +17,15 @@ in their definitions (stabilization, overshoot, oscillation incidents) are compu
 bisection and runs of samples (the same figures, pinned against :mod:`robustpid.bench.metrics`
 in the tests), and so are the integrals of :func:`robustpid.analysis.integral_errors`.
 
-The controllers' laws here are private vectorised copies of the few operations the five
-benchmark controllers run (a PID with clamp or no anti-windup, derivative on the measurement or
-the error, an optional derivative low-pass; the two-level cascade; the LQR): enough for the
-benchmark, not a general batch PID.
+The PID controllers are :class:`~robustpid.batch.BatchPID` rows, each built with its scalar
+PID's settings (the cascade: one per level, the rate level's saturation reported to the angle
+level as :class:`robustpid.Cascade` reports it); the LQR's law is a private vectorised copy of
+:class:`robustpid.controllers.LQRController`'s few operations.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -34,6 +35,7 @@ import numpy as np
 from robustpid import _validate
 from robustpid.analysis.samples import HOLD_SLACK_S
 from robustpid.batch.parts import BatchActuator, BatchHold, BatchKicks, BatchSensor, NoiseBlocks
+from robustpid.batch.pid import BatchPID
 from robustpid.batch.plants import BatchPendulum
 from robustpid.bench.pendulum import (
     CONTROLLERS,
@@ -52,8 +54,6 @@ __all__ = ["CHUNK", "run_episodes"]
 #: Episodes integrated together by default (memory per episode: the recorded angle and torque,
 #: 16 bytes per control tick, 480 kB for a 30 s episode, and 32 kB of gyro noise).
 CHUNK = 512
-
-_TWO_PI = 2.0 * math.pi
 
 #: The stabilization band of robustpid.bench.metrics.stabilization_times [rad].
 BAND = math.radians(1.0)
@@ -125,107 +125,43 @@ class _Motor:
         return y
 
 
-class _PIDs:
-    # N PIDs of one configuration, the operations of robustpid._law's template for the
-    # features the benchmark uses: clamp or no anti-windup, derivative on measurement or error,
-    # optional derivative low-pass; no slew, feed-forward 0, dt as measured.
-
-    def __init__(self, pids: Sequence[PID]) -> None:
-        first = pids[0]
-        self.clamp = first.anti_windup == "clamp"
-        self.derr = first.derivative_on == "error"
-        for p in pids:
-            if (p.anti_windup == "clamp") != self.clamp or (
-                p.derivative_on == "error"
-            ) != self.derr:
-                raise ValueError("one configuration per batch")  # pragma: no cover
-            if p.anti_windup not in ("clamp", "none") or p.feedforward != 0.0:
-                raise ValueError("not a benchmark PID")  # pragma: no cover
-        self.kp = np.array([p.kp for p in pids])
-        self.ki = np.array([p.ki for p in pids])
-        self.kd = np.array([p.kd for p in pids])
-        self.lo = np.array([_bound(p.output_limits[0], -math.inf) for p in pids])
-        self.hi = np.array([_bound(p.output_limits[1], math.inf) for p in pids])
-        cutoffs = [p.derivative_cutoff_hz for p in pids]
-        self.filter = cutoffs[0] is not None
-        if any((c is not None) != self.filter for c in cutoffs):
-            raise ValueError("one configuration per batch")  # pragma: no cover
-        self.omega = np.array([0.0 if c is None else _TWO_PI * c for c in cutoffs])
-        self._alphas: dict[float, np.ndarray] = {}
-        n = len(pids)
-        self.integral = np.zeros(n)
-        self.ds = np.zeros(n)
-        self.sat = np.zeros(n)
-        self.sat_dir = np.zeros(n)
-        self.prev_m: np.ndarray | None = None
-        self.prev_sp = np.zeros(n)
-        self.need_sat = False  # whether sat is kept (a cascade's inner level passes it out)
-
-    def _alpha(self, dt: float) -> np.ndarray:
-        a = self._alphas.get(dt)
-        if a is None:
-            a = self._alphas[dt] = -np.expm1(-self.omega * dt)
-        return a
-
-    def update(self, sp: np.ndarray, m: np.ndarray, dt: float) -> np.ndarray:
-        error = sp - m
-        p = self.kp * error
-        prev = self.prev_m
-        ds = self.ds
-        if prev is None:
-            raw = ds
-        elif self.derr:
-            raw = ((sp - self.prev_sp) - (m - prev)) / dt
-        else:
-            raw = (prev - m) / dt
-        if self.filter:
-            ds = ds + self._alpha(dt) * (raw - ds)
-        else:
-            ds = raw
-        d = self.kd * ds
-        rest = p + d + 0.0
-        integral = self.integral
-        lo, hi = self.lo, self.hi
-        if self.clamp:
-            di = self.ki * error * dt
-            sd = self.sat_dir
-            if sd.any():
-                di = np.where(((sd > 0) & (di > 0.0)) | ((sd < 0) & (di < 0.0)), 0.0, di)
-            grown = integral + di
-            # di > 0: up to the headroom hi - rest, never below where it was; di < 0: down to
-            # lo - rest; di == 0 leaves grown == integral, which the first form keeps
-            top, bottom = hi - rest, lo - rest
-            inside = grown <= top
-            inside &= grown >= bottom
-            if inside.all():
-                integral = grown  # both forms keep grown (NaN is never inside)
-            else:
-                up = np.where(grown <= top, grown, np.maximum(integral, top))
-                down = np.where(grown >= bottom, grown, np.minimum(integral, bottom))
-                integral = np.where(di < 0.0, down, up)
-        else:
-            integral = integral + self.ki * error * dt
-        unsat = rest + integral
-        out = np.minimum(np.maximum(unsat, lo), hi)
-        if self.need_sat:
-            self.sat = np.where(unsat > hi, 1.0, np.where(unsat < lo, -1.0, 0.0))
-        self.integral = integral
-        # (the caller hands in arrays it does not change afterwards)
-        self.prev_m = m
-        self.prev_sp = sp
-        self.ds = ds
-        return out
-
-
 class _Loop:
     # a batched controller: step(sp, theta, omega, dt) -> torque command
     def step(self, sp: np.ndarray, theta: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
         raise NotImplementedError
 
 
+_SHARED = ("anti_windup", "derivative_on", "dt_policy", "error_map")
+_PAIRS = ("output_limits", "integral_limits", "dt_limits")
+
+
+def _batch_pid(pids: Sequence[PID]) -> BatchPID:
+    # the scalar PIDs' settings as one BatchPID (row i: pids[i]'s settings), which runs each
+    # row as its scalar PID runs
+    kwargs: dict[str, Any] = {}
+    for name in inspect.signature(PID).parameters:
+        if name == "clock":
+            continue
+        values = [getattr(p, name) for p in pids]
+        if name in _SHARED:
+            if any(v != values[0] for v in values):
+                raise ValueError(f"run_episodes: one {name} per batch")  # pragma: no cover
+            kwargs[name] = values[0]
+        elif all(v is None for v in values):
+            kwargs[name] = None
+        elif name in _PAIRS:
+            kwargs[name] = (
+                np.array([_bound(v[0], -math.inf) for v in values]),
+                np.array([_bound(v[1], math.inf) for v in values]),
+            )
+        else:
+            kwargs[name] = np.array(values, dtype=float)
+    return BatchPID(**kwargs)
+
+
 class _PIDLoop(_Loop):
     def __init__(self, loops: Sequence[Any]) -> None:
-        self.pid = _PIDs([lp.pid for lp in loops])
+        self.pid = _batch_pid([lp.pid for lp in loops])
         if any(lp.rate_output is not None for lp in loops):
             raise ValueError("not a benchmark loop")  # pragma: no cover
 
@@ -238,15 +174,22 @@ class _CascadeLoop(_Loop):
         for lp in loops:
             if len(lp.cascade.levels) != 2 or lp.rates is not None:
                 raise ValueError("not the benchmark's cascade")  # pragma: no cover
-        self.angle = _PIDs([lp.cascade.levels[0].pid for lp in loops])
-        self.rate = _PIDs([lp.cascade.levels[1].pid for lp in loops])
-        self.rate.need_sat = True
+            if any(lv.reverse for lv in lp.cascade.levels):
+                raise ValueError("not the benchmark's cascade")  # pragma: no cover
+        self.angle = _batch_pid([lp.cascade.levels[0].pid for lp in loops])
+        self.rate = _batch_pid([lp.cascade.levels[1].pid for lp in loops])
+        self._blocked = np.zeros(len(loops), dtype=np.int8)
 
     def step(self, sp: np.ndarray, theta: np.ndarray, omega: np.ndarray, dt: float) -> np.ndarray:
         rate_sp = self.angle.update(sp, theta, dt)
         out = self.rate.update(rate_sp, omega, dt)
-        # saturation passes outwards: the rate level's reaches the angle level's next tick
-        self.angle.sat_dir = self.rate.sat
+        # saturation passes outwards (robustpid.Cascade): the rate level's reaches the angle
+        # level's next tick; reported when it changes, as the scalar cascade does (the flag
+        # stays until changed)
+        sat = self.rate.saturation
+        if not np.array_equal(sat, self._blocked):
+            self.angle.set_saturation(sat)
+            self._blocked = sat
         return out
 
 

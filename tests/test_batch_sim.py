@@ -336,3 +336,45 @@ def test_an_episode_whose_state_turns_non_finite_is_the_scalar_episode(
     got = run_episodes("anti_windup", [rig, rig], [4, 6])
     for index, batch in zip((4, 6), got, strict=True):
         _same(batch, run_episode("anti_windup", index, rig))
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_each_batched_episode_is_its_scalar_episode_bit_for_bit(controller: str) -> None:
+    # the same operations in the same order: every figure the same float, not only close
+    rigs = [dataclasses.replace(r, episode_s=6.0) for r in VARIED]
+    indices = [1, 4, 8, 2]
+    got = run_episodes(controller, rigs, indices, chunk=3)
+    for rig, index, batch in zip(rigs, indices, got, strict=True):
+        want = run_episode(controller, index, rig)
+        assert batch.keys() == want.keys()
+        for key, value in want.items():
+            if isinstance(value, float) and value != value:
+                assert batch[key] != batch[key], key
+            else:
+                assert type(batch[key]) is type(value) and batch[key] == value, key
+
+
+def test_the_episodes_noise_and_motor_equal_the_batched_parts() -> None:
+    from robustpid.batch import pendulum as bp_batch
+    from robustpid.batch.parts import NoiseBlocks
+
+    stds = [0.05, 0.0, 0.12]
+    reads = 700  # several of the episodes' blocks, the last one short
+    fast = bp_batch._Noise([np.random.default_rng(s) for s in (3, 4, 5)], stds, reads)
+    ref = NoiseBlocks([np.random.default_rng(s) for s in (3, 4, 5)], stds, reads, block=100)
+    for i in range(reads):
+        assert np.array_equal(fast.row(i), ref.row(i)), i
+    acts = [
+        Actuator((-1.0, 1.0), lag_s=0.005),
+        Actuator((-0.5, 2.0), lag_s=0.02),
+        Actuator((-3.0, 3.0), lag_s=0.001),
+    ]
+    assert bp_batch._Motor.fits(acts)
+    assert not bp_batch._Motor.fits([Actuator((-1.0, 1.0))])
+    h = 5e-4
+    motor, batch = bp_batch._Motor(acts, h), BatchActuator(acts, h)
+    batch.reset(0.0)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        command = rng.normal(0.0, 2.0, 3)
+        assert np.array_equal(motor.apply(command), batch.apply(command))

@@ -67,13 +67,15 @@ class _Noise(NoiseBlocks):
     # robustpid.batch.parts.NoiseBlocks' numbers, drawn faster: each episode's block into a
     # contiguous row of a (N, block) array (the generator writes it in place, then it is
     # scaled in place: the same normals times the same std), a read being the strided column
+    # (a short block keeps the column's cache lines few: 256 reads of 1000 episodes read
+    # their noise in about half the time 4096 take, the draws costing about the same)
 
     def __init__(
         self,
         rngs: Sequence[np.random.Generator],
         stds: Sequence[float],
         n_reads: int,
-        block: int = 4096,
+        block: int = 256,
     ) -> None:
         self._rngs = list(rngs)
         self._stds = [float(s) for s in stds]

@@ -537,7 +537,16 @@ ZERO_ALLOWED = {
     ("loop-check", "--spin-us"),  # no spin
 }
 #: positional arguments that take free text, checked by the command against its list
-FREE_TEXT = {("sim", "plant")}
+FREE_TEXT = {
+    ("sim", "plant"),
+    # a log and its columns: any path or CSV header; checked when read (one line, exit 2)
+    ("analyze", "log"),
+    ("analyze", "--time"),
+    ("analyze", "--setpoint"),
+    ("analyze", "--measurement"),
+    ("analyze", "--command"),
+    ("tune", "--log"),
+}
 NUMBER_TEXTS = ("-1", "0", "nan", "inf", "-inf", "1e308", "1e400", "abc", "")
 
 

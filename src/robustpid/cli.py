@@ -453,6 +453,9 @@ def build_parser() -> argparse.ArgumentParser:
     from robustpid.sweep.command import register as register_sweep
 
     register_sweep(sub)
+    from robustpid.logs.command import register as register_analyze
+
+    register_analyze(sub)
     return parser
 
 

@@ -89,6 +89,10 @@ def _check(args: argparse.Namespace) -> None:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    from robustpid.logs.command import tune_log_command, uses_log
+
+    if uses_log(args):  # tune from a flight log: --log (robustpid.logs)
+        return tune_log_command(args)
     _check(args)
     from robustpid.tuning.plants import (
         ExperimentFailedError,
@@ -147,7 +151,7 @@ def register(subparsers: Any) -> None:
         ),
         epilog=_EPILOG,
     )
-    tune.add_argument("plant", choices=_PLANTS, help="the plant")
+    tune.add_argument("plant", nargs="?", choices=_PLANTS, help="the plant (or --log)")
     tune.add_argument(
         "--method",
         choices=_METHODS,
@@ -197,4 +201,7 @@ def register(subparsers: Any) -> None:
     tune.add_argument(
         "--json", type=output_file, metavar="PATH", help="write gains and report as JSON"
     )
+    from robustpid.logs.command import add_log_options
+
+    add_log_options(tune)
     tune.set_defaults(func=_cmd_tune)

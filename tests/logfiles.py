@@ -301,7 +301,8 @@ def _estimate(
     for start in range(0, u.size - win + 1, win // 2):
         uu, yy = u[start : start + win] - u[start], y[start : start + win] - y[start]
         cols = [np.concatenate([np.zeros(k), uu[: uu.size - k]]) for k in range(m)]
-        h, *_ = np.linalg.lstsq(np.stack(cols, axis=1), yy, rcond=None)
+        x = np.stack(cols, axis=1)
+        h = np.linalg.solve(x.T @ x + 1e-9 * np.eye(m), x.T @ yy)  # the normal equations
         steps.append(np.cumsum(h))
     arr = np.array(steps)
     mean, spread = arr.mean(axis=0), arr.std(axis=0)

@@ -152,9 +152,28 @@ def _read(args: argparse.Namespace) -> Any:
 
 
 def _axes(args: argparse.Namespace, table: Any) -> list[str] | None:
+    # --axis all: the log's loops (analyze_log's default); a named one must be in the log
+    from robustpid.logs import loop_names
+
+    names = loop_names(table)
     if args.axis == "all":
+        if not names:
+            raise UsageError(_no_loop(table))
         return None
+    if args.axis not in names:
+        if not names:
+            raise UsageError(_no_loop(table))
+        raise UsageError(f"{table.source} has no loop {args.axis!r}; it has {', '.join(names)}")
     return [args.axis]
+
+
+def _no_loop(table: Any) -> str:
+    if table.format == "csv":
+        return (
+            f"{table.source}: name the loop's columns with --setpoint COL --measurement COL "
+            f"(columns: {', '.join(table.names())})"
+        )
+    return f"{table.source}: no loop found (no PX4 rate setpoint, no robustpid loop)"
 
 
 def _fmt(x: object, unit: str, scale: float = 1.0) -> str:

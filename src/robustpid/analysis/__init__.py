@@ -3,6 +3,9 @@
 - :mod:`~robustpid.analysis.samples` (standard library): settling after events
   (:func:`settling_after_events`), settling in a window (:func:`settling_time`), the overshoot
   past a target (:func:`overshoot`), and the windows events make (:func:`event_windows`);
+- :mod:`~robustpid.analysis.closedloop` (numpy, scipy): a closed loop judged from its log: the
+  step response by windowed deconvolution (:func:`estimate_step_response`, which refuses a
+  log that does not excite the loop) and the loop's health (:func:`loop_report`);
 - :mod:`~robustpid.analysis.response` (numpy): step metrics (:func:`step_metrics`: rise time,
   peak, overshoot, undershoot, settling, final value), disturbance metrics, IAE/ISE/ITAE
   (:func:`integral_errors`), tracking error (:func:`tracking_error`), overshoot after events
@@ -18,6 +21,12 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from robustpid.analysis.closedloop import (
+        LoopReport,
+        StepEstimate,
+        estimate_step_response,
+        loop_report,
+    )
     from robustpid.analysis.response import (
         DisturbanceMetrics,
         IntegralErrors,
@@ -41,6 +50,10 @@ if TYPE_CHECKING:
 
 # name -> submodule
 _EXPORTS = {
+    "LoopReport": "closedloop",
+    "StepEstimate": "closedloop",
+    "estimate_step_response": "closedloop",
+    "loop_report": "closedloop",
     "DisturbanceMetrics": "response",
     "IntegralErrors": "response",
     "StepMetrics": "response",
@@ -77,12 +90,16 @@ __all__ = [
     "HOLD_SLACK_S",
     "DisturbanceMetrics",
     "IntegralErrors",
+    "LoopReport",
+    "StepEstimate",
     "StepMetrics",
     "TrackingError",
     "disturbance_metrics",
+    "estimate_step_response",
     "event_windows",
     "final_value",
     "integral_errors",
+    "loop_report",
     "oscillation_count",
     "overshoot",
     "overshoot_after_events",

@@ -7,6 +7,7 @@ imported only by the functions that use them).
   as a step function for a live loop (:class:`RelayTuner`) and a simulator controller
   (:class:`RelayLoop`, :func:`relay_experiment`);
 - :mod:`~robustpid.tuning.identify`: FOPDT / IPDT fits of a bump test;
+- :mod:`~robustpid.tuning.fromlog`: the plant identified from a loop's log, gains and reports;
 - :mod:`~robustpid.tuning.rules`: AMIGO, SIMC, lambda, Tyreus–Luyben, Ziegler–Nichols
   (flagged aggressive), pole placement;
 - :mod:`~robustpid.tuning.report`: margins, Ms, bandwidth, step and load responses;
@@ -18,6 +19,12 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from robustpid.tuning.fromlog import (
+        IdentifiedModel,
+        LogTuning,
+        identify_from_log,
+        tune_from_log,
+    )
     from robustpid.tuning.identify import Fit, fit_fopdt, fit_ipdt
     from robustpid.tuning.loops import (
         LinearPlant,
@@ -53,6 +60,10 @@ if TYPE_CHECKING:
 # name -> submodule: the names are imported when first used, so that ``robustpid tune``'s
 # parser (robustpid.tuning.command, standard library) does not load numpy for every command
 _EXPORTS = {
+    "IdentifiedModel": "fromlog",
+    "LogTuning": "fromlog",
+    "identify_from_log": "fromlog",
+    "tune_from_log": "fromlog",
     "Fit": "identify",
     "fit_fopdt": "identify",
     "fit_ipdt": "identify",
@@ -113,7 +124,9 @@ __all__ = [
     "ExperimentFailedError",
     "Fit",
     "GuidedResult",
+    "IdentifiedModel",
     "LinearPlant",
+    "LogTuning",
     "LoopSpec",
     "Model",
     "OpenLoopStep",
@@ -128,6 +141,7 @@ __all__ = [
     "fit_fopdt",
     "fit_ipdt",
     "guided_tuning",
+    "identify_from_log",
     "interactive_tuning",
     "lambda_tuning",
     "linear_model",
@@ -141,6 +155,7 @@ __all__ = [
     "run_pid",
     "simc",
     "step_test",
+    "tune_from_log",
     "tune_plant",
     "ultimate_point",
     "ultimate_rule",

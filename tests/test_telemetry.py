@@ -194,3 +194,365 @@ def test_a_non_finite_time_keeps_the_previous_log_time(tmp_path: Path) -> None:
     ticks, _, _ = read_mcap(tmp_path / "a.mcap")
     assert [r["_ns"] for r in ticks["/robustpid/x"]] == [500_000_000] * 3 + [750_000_000]
     assert [r["t_s"] for r in ticks["/robustpid/x"]] == [0.5, None, -1.0, 0.75]
+
+
+# ----------------------------------------------------------------------------- cascades
+
+
+def test_a_cascade_records_each_level_at_its_rate_with_its_summed_dt(tmp_path: Path) -> None:
+    angle = Level("angle", PID(4.0, output_limits=(-2.0, 2.0)), 250.0)
+    rate = Level("rate", PID(0.3, 2.0, output_limits=(-1.0, 1.0)), 1000.0)
+    cascade = Cascade([angle, rate])
+    path = tmp_path / "c.mcap"
+    with Recorder(path) as rec:
+        for k in range(40):
+            dt = 0.001 if k != 10 else NAN  # a refused tick: no level runs, nothing recorded
+            cascade.update(0.1, [0.01 * k, 0.0], dt=dt)
+            rec.record_cascade(k * 0.001, cascade, dt, prefix="att")
+    ticks, meta, _ = read_mcap(path)
+    assert set(ticks) == {"/robustpid/att.angle", "/robustpid/att.rate"}
+    outer, inner = ticks["/robustpid/att.angle"], ticks["/robustpid/att.rate"]
+    assert len(inner) == 39 == rate.ticks
+    assert len(outer) == angle.ticks == 10
+    assert [r["dt_s"] for r in inner] == [0.001] * 39
+    # the outer level's dt: four fast ticks (the first one the fast tick itself), as the
+    # cascade summed them for its PID
+    assert outer[0]["dt_s"] == pytest.approx(0.001)
+    assert [r["dt_s"] for r in outer[1:]] == pytest.approx([0.004] * 9)
+    assert outer[-1]["command"] == angle.output
+    assert inner[-1]["setpoint"] == rate.setpoint
+    config = json.loads(meta["robustpid"]["config"])
+    assert set(config["loops"]) == {"att.angle", "att.rate"}
+
+
+# ----------------------------------------------------------------------------- the buffer
+
+
+class BlockingCsv(CsvWriter):
+    """A CSV writer whose first write blocks until released: a writer that falls behind."""
+
+    def __init__(self, path: Path) -> None:
+        import threading
+
+        self.entered = threading.Event()
+        self.release = threading.Event()
+        super().__init__(path)
+
+    def _write(self, loop: str, tick: tuple[Any, ...]) -> None:
+        if not self.entered.is_set():
+            self.entered.set()
+            assert self.release.wait(10.0)
+        super()._write(loop, tick)
+
+
+def test_the_buffer_is_bounded_and_drops_the_oldest_with_a_count(tmp_path: Path) -> None:
+    writer = BlockingCsv(tmp_path / "b.csv")
+    rec = Recorder(writer, capacity=100)
+    pid = PID(1.0)
+    loop = rec.loop("x", pid)
+    pid.update(0.0, 0.0, 0.001)
+    loop.record(0.0, 0.0, 0.0, 0.001)
+    assert writer.entered.wait(10.0)  # the thread is stuck in its first write
+    for k in range(1, 1001):
+        pid.update(0.0, 0.0, 0.001)
+        loop.record(k * 0.001, 0.0, 0.0, 0.001)
+        assert rec.pending <= 100
+    assert rec.recorded == 1001
+    writer.release.set()
+    rec.close()
+    assert rec.written == 101
+    assert rec.dropped == 900
+    _, rows = read_csv(tmp_path / "b.csv")
+    times = [float(r["t_s"]) for r in rows]
+    # the first tick was being written; then the newest 100 were kept, the oldest dropped
+    assert times == pytest.approx([0.0] + [k * 0.001 for k in range(901, 1001)])
+
+
+def test_close_flushes_and_is_idempotent_and_a_context_manager(tmp_path: Path) -> None:
+    path = tmp_path / "c.csv"
+    rec = Recorder(path, flush_s=3600.0)
+    with rec:
+        run_pid(rec, 50)
+        assert rec.flush()
+        _, rows = read_csv(path)
+        assert len(rows) == 50  # flushed while the recorder is open
+        run_pid_more = rec.loop("speed", rec._loops["speed"].pid)
+        run_pid_more.record(1.0, 0.0, 0.0, 0.001)
+    assert rec.closed
+    rec.close()
+    _, rows = read_csv(path)
+    assert len(rows) == 51
+
+
+# ----------------------------------------------------------------------------- bad arguments
+
+
+def test_bad_arguments_raise_clear_errors(tmp_path: Path) -> None:
+    with pytest.raises(TypeError, match="writer must be"):
+        Recorder(123)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="suffix"):
+        Recorder(tmp_path / "x.txt")
+    with pytest.raises(ValueError, match="capacity"):
+        Recorder(tmp_path / "x.csv", capacity=0)
+    with pytest.raises(TypeError, match="capacity"):
+        Recorder(tmp_path / "x.csv", capacity=1.5)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="flush_s"):
+        Recorder(tmp_path / "x.csv", flush_s=0.0)
+    with pytest.raises(ValueError, match="flush_s"):
+        Recorder(tmp_path / "x.csv", flush_s=math.nan)
+    with pytest.raises(TypeError, match="config"):
+        Recorder(tmp_path / "x.csv", config={"f": object()})
+    with pytest.raises(TypeError, match="config"):
+        Recorder(tmp_path / "x.csv", config=[1, 2])  # type: ignore[arg-type]
+    with CsvWriter(tmp_path / "y.csv") as given, pytest.raises(ValueError, match="to the writer"):
+        Recorder(given, config={"a": 1})
+    with pytest.raises(ValueError, match="is closed"):
+        Recorder(given)
+    with pytest.raises(ValueError, match=r"writes a \.mcap file"):
+        McapWriter(tmp_path / "x.csv")
+    with pytest.raises(ValueError, match=r"writes a \.csv file"):
+        CsvWriter(tmp_path / "x.mcap")
+    with pytest.raises(ValueError, match="folder"):
+        (tmp_path / "d.csv").mkdir()
+        CsvWriter(tmp_path / "d.csv")
+    with pytest.raises(TypeError, match="path"):
+        CsvWriter(None)  # type: ignore[arg-type]
+    with pytest.raises(FileNotFoundError):
+        CsvWriter(tmp_path / "missing" / "x.csv")
+    with pytest.raises(TypeError, match="chunk_bytes"):
+        McapWriter(tmp_path / "z.mcap", chunk_bytes=1e6)  # type: ignore[arg-type]
+    with Recorder(tmp_path / "ok.csv") as rec:
+        with pytest.raises(ValueError, match="loop name"):
+            rec.loop("a b", PID(1.0))
+        with pytest.raises(ValueError, match="loop name"):
+            rec.loop("", PID(1.0))
+        with pytest.raises(TypeError, match="loop name"):
+            rec.loop(3, PID(1.0))  # type: ignore[arg-type]
+        with pytest.raises(TypeError, match="pid must be"):
+            rec.loop("x", "pid")  # type: ignore[arg-type]
+        rec.loop("x", PID(1.0))
+        with pytest.raises(ValueError, match="another PID"):
+            rec.record("x", 0.0, PID(1.0), 0.0, 0.0, 0.001)
+        with pytest.raises(TypeError, match="cascade must be"):
+            rec.cascade(PID(1.0))  # type: ignore[arg-type]
+    with CsvWriter(tmp_path / "w.csv") as w:
+        with pytest.raises(ValueError, match="13 values"):
+            w.write("x", (0.0, 1.0))
+        with pytest.raises(ValueError, match="loop name"):
+            w.write("a/b", (0.0,) * 9 + (False, False, "", 0))
+    with pytest.raises(ValueError, match="closed"):
+        w.write("x", (0.0,) * 9 + (False, False, "", 0))
+
+
+def test_values_that_are_not_numbers_become_null_without_stopping_the_writer(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "n.mcap"
+    with Recorder(path) as rec:
+        pid = PID(1.0)
+        loop = rec.loop("x", pid)
+        pid.update(0.0, 0.0, 0.001)
+        loop.record("soon", None, "a", 0.001)  # type: ignore[arg-type]
+        loop.record(0.002, 1.0, 2.0, 0.001)
+    assert rec.error is None
+    ticks, _, _ = read_mcap(path)
+    rows = ticks["/robustpid/x"]
+    assert [r["t_s"] for r in rows] == [None, 0.002]
+    assert rows[0]["setpoint"] is None and rows[1]["measurement"] == 2.0
+
+
+# ----------------------------------------------------------------------------- SIGKILL
+
+CHILD = """
+import sys, time
+from robustpid import PID
+from robustpid.telemetry import Recorder
+
+path = sys.argv[1]
+pid = PID(2.0, 1.0, 0.01, output_limits=(-1.0, 1.0))
+rec = Recorder(path, config={{"rig": "child"}}, flush_s=0.05)
+loop = rec.loop("rate", pid)
+period = 0.001
+t0 = time.perf_counter()
+k = 0
+told = False
+while True:
+    deadline = t0 + k * period
+    while time.perf_counter() < deadline:
+        time.sleep(max(0.0, min(deadline - time.perf_counter(), 0.0005)))
+    m = 0.001 * k
+    pid.update(1.0, m, period)
+    loop.record(k * period, 1.0, m, period)
+    k += 1
+    if not told and k == {ticks}:
+        assert rec.flush(5.0)   # every tick so far is in the file ...
+        print(k, flush=True)    # ... and the parent kills the process a moment later
+        told = True
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("suffix", [".mcap", ".csv"])
+def test_a_killed_recording_is_readable_up_to_its_last_flush(tmp_path: Path, suffix: str) -> None:
+    path = tmp_path / f"killed{suffix}"
+    child = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(CHILD.format(ticks=300)), str(path)],
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+    )
+    try:
+        assert child.stdout is not None
+        flushed = int(child.stdout.readline())
+        time.sleep(0.3)  # more ticks, more flushes, then the kill lands anywhere
+        child.send_signal(signal.SIGKILL)
+        child.wait(10.0)
+    finally:
+        child.kill()
+        child.wait(10.0)
+        if child.stdout is not None:
+            child.stdout.close()
+    assert child.returncode == -signal.SIGKILL
+    assert flushed == 300
+    if suffix == ".mcap":
+        with open(path, "rb") as f, pytest.raises(Exception):  # noqa: B017 - no summary
+            list(mcap_reader.make_reader(f).iter_messages())
+        schemas, ticks = read_truncated_mcap(path)
+        assert [s.name for s in schemas] == [SCHEMA_NAME]
+        assert json.loads(schemas[0].data)["properties"].keys() == set(TICK_FIELDS)
+        times = [t["t_s"] for t in ticks]
+        fields = list(ticks[0])
+        assert fields == list(TICK_FIELDS)
+    else:
+        comments, rows = read_csv(path)
+        assert json.loads(comments[1][len("# config: ") :])["rig"] == "child"
+        text = path.read_text()
+        complete = text[: text.rfind("\n") + 1]
+        _, rows = read_csv_text(complete)
+        times = [float(r["t_s"]) for r in rows]
+    assert len(times) >= flushed
+    assert times == pytest.approx([k * 0.001 for k in range(len(times))])
+
+
+def read_csv_text(text: str) -> tuple[list[str], list[dict[str, str]]]:
+    lines = text.splitlines(keepends=True)
+    comments = [ln.rstrip("\n") for ln in lines if ln.startswith("#")]
+    body = "".join(ln for ln in lines if not ln.startswith("#"))
+    return comments, list(csv.DictReader(io.StringIO(body)))
+
+
+# ----------------------------------------------------------------------------- the hooks
+
+
+def test_the_simulator_records_its_pid_loop_at_the_controller_rate(tmp_path: Path) -> None:
+    from robustpid.sim import default_simulator
+
+    sim, x0 = default_simulator("altitude", seed=3)
+    plain = sim.run(0.5, x0)
+    path = tmp_path / "sim.mcap"
+    with Recorder(path) as rec:
+        recorded = sim.run(0.5, x0, recorder=rec)
+    # the run is the same with telemetry
+    assert plain.signals.keys() == recorded.signals.keys()
+    for key in plain.signals:
+        assert (plain.signals[key] == recorded.signals[key]).all(), key
+    (loop,) = sim.controllers
+    ticks, meta, _ = read_mcap(path)
+    rows = ticks[f"/robustpid/{loop.name}"]
+    every = round(sim.physics_hz / loop.rate_hz)
+    n = 0.5 * loop.rate_hz + 1
+    assert len(rows) == n
+    assert [r["t_s"] for r in rows] == pytest.approx([k / loop.rate_hz for k in range(len(rows))])
+    assert [r["dt_s"] for r in rows] == pytest.approx([every / sim.physics_hz] * len(rows))
+    # the simulator's own record at its controller rate is the same ticks
+    step = round(recorded.signals[f"{loop.name}.setpoint"].size / len(rows))
+    for field, signal_name in (("setpoint", "setpoint"), ("measurement", "measurement")):
+        sig = recorded.signals[f"{loop.name}.{signal_name}"][::step]
+        assert [r[field] for r in rows] == pytest.approx(list(sig))
+    assert [r["command"] for r in rows] == pytest.approx(
+        list(recorded.signals[f"{loop.name}.command"][::step])
+    )
+    assert json.loads(meta["robustpid"]["config"])["loops"][loop.name]["kp"] == loop.pid.kp
+
+
+def test_the_simulator_records_each_level_of_a_cascade_loop(tmp_path: Path) -> None:
+    from robustpid.sim import CascadeLoop, default_simulator
+
+    sim, x0 = default_simulator("cartpole")
+    (loop,) = sim.controllers
+    assert isinstance(loop, CascadeLoop)
+    path = tmp_path / "cart.csv"
+    with Recorder(path) as rec:
+        sim.run(0.2, x0, recorder=rec)
+    _, rows = read_csv(path)
+    by_loop: dict[str, list[dict[str, str]]] = {}
+    for r in rows:
+        by_loop.setdefault(r["loop"], []).append(r)
+    levels = loop.cascade.levels
+    assert set(by_loop) == {f"{loop.name}.{lv.name}" for lv in levels}
+    for lv in levels:
+        got = by_loop[f"{loop.name}.{lv.name}"]
+        assert len(got) == lv.ticks == round(0.2 * lv.rate_hz) + 1
+        dts = [float(r["dt_s"]) for r in got[1:]]
+        assert dts == pytest.approx([1.0 / lv.rate_hz] * len(dts))
+
+
+def test_the_simulator_refuses_a_recorder_that_is_not_one(tmp_path: Path) -> None:
+    from robustpid.sim import default_simulator
+
+    sim, x0 = default_simulator("dc_motor")
+    with pytest.raises(TypeError, match="recorder must be"):
+        sim.run(0.01, x0, recorder="run.mcap")  # type: ignore[arg-type]
+    rec = Recorder(tmp_path / "r.csv")
+    rec.close()
+    with pytest.raises(ValueError, match="closed"):
+        sim.run(0.01, x0, recorder=rec)
+
+
+def test_the_loop_runner_records_with_the_measured_dt(tmp_path: Path) -> None:
+    from helpers import FakeClock, fake_runner
+
+    clock = FakeClock()
+    inner = PID(1.0, 0.5, output_limits=(-1.0, 1.0))
+    outer = PID(2.0, output_limits=(-3.0, 3.0))
+    given: dict[str, list[float]] = {"inner": [], "outer": []}
+    state = {"sp": 0.0}
+
+    def outer_step(dt: float) -> None:
+        given["outer"].append(dt)
+        state["sp"] = outer.update(1.0, 0.2, dt)
+        runner.record("outer", outer, 1.0, 0.2)
+
+    def step(dt: float) -> None:
+        given["inner"].append(dt)
+        inner.update(state["sp"], 0.1, dt)
+        runner.record("inner", inner, state["sp"], 0.1)
+        clock.advance(0.0002 if len(given["inner"]) % 7 else 0.0015)  # an overrun now and then
+
+    path = tmp_path / "rt.mcap"
+    with Recorder(path) as rec:
+        runner = fake_runner(clock, step, substeps=[(outer_step, 4)], recorder=rec)
+        assert runner.recorder is rec
+        runner.run(0.1)
+    ticks, _, _ = read_mcap(path)
+    for name in ("inner", "outer"):
+        rows = ticks[f"/robustpid/{name}"]
+        assert [r["dt_s"] for r in rows] == given[name]
+        assert rows[0]["t_s"] == 0.0
+        times = [r["t_s"] for r in rows]
+        assert times == sorted(times)
+    wakes = list(runner.log.wake_s())
+    inner_t = [r["t_s"] for r in ticks["/robustpid/inner"]]
+    assert inner_t == pytest.approx([w - wakes[0] for w in wakes])
+
+
+def test_the_loop_runner_without_a_recorder_refuses_record() -> None:
+    from helpers import FakeClock, fake_runner
+    from robustpid.realtime import LoopRunner
+
+    with pytest.raises(TypeError, match="recorder must be"):
+        LoopRunner(100.0, lambda dt: None, recorder="x.csv")  # type: ignore[arg-type]
+    runner = fake_runner(FakeClock(), lambda dt: None)
+    assert runner.recorder is None
+    with pytest.raises(RuntimeError, match="recorder"):
+        runner.record("x", PID(1.0), 0.0, 0.0)

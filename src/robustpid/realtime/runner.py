@@ -30,6 +30,8 @@ from types import FrameType
 from typing import Any
 
 from robustpid import _validate
+from robustpid.cascade import Cascade
+from robustpid.pid import PID
 from robustpid.realtime.profile import AppliedProfile, RealtimeProfile, apply_profile
 from robustpid.realtime.stats import (
     DEFAULT_STALL_S,
@@ -39,6 +41,7 @@ from robustpid.realtime.stats import (
     TickLog,
     loop_stats,
 )
+from robustpid.telemetry import Recorder
 
 __all__ = [
     "FAILSAFE_REASONS",
@@ -364,6 +367,12 @@ class LoopRunner(_TimedLoop):
         ``sleep(seconds)``: blocks for at least that long.
     cpu_clock : callable
         ``cpu_clock() -> float``, the process CPU time [s], for ``cpu_percent``.
+    recorder : Recorder or None
+        Telemetry (:class:`robustpid.telemetry.Recorder`): a step records its PID with
+        :meth:`record` (a cascade with :meth:`record_cascade`), which adds the tick's time
+        (since the run's first tick) and the measured dt the step or sub-step was given. The
+        recorder's own thread writes the file; it is not closed by the runner. ``None``:
+        nothing is recorded, at no cost per tick.
 
     Notes
     -----
@@ -428,8 +437,16 @@ class LoopRunner(_TimedLoop):
         clock: Callable[[], float] = time.perf_counter,
         sleep: Callable[[float], object] = time.sleep,
         cpu_clock: Callable[[], float] = time.process_time,
+        recorder: Recorder | None = None,
     ) -> None:
         super().__init__(rate_hz, step, record_ticks, stall_s, clock, sleep, cpu_clock)
+        if recorder is not None and not isinstance(recorder, Recorder):
+            raise TypeError(
+                f"recorder must be a robustpid.telemetry.Recorder or None, got {recorder!r} "
+                f"({type(recorder).__name__})"
+            )
+        self._recorder = recorder
+        self._tick_dt = 0.0  # with a recorder: the dt of the step or sub-step running
         self._substeps = _substeps(substeps)
         if profile is None:
             profile = RealtimeProfile()
@@ -516,6 +533,77 @@ class LoopRunner(_TimedLoop):
     def tick_time(self) -> float:
         """During a step, the wake-up time of the current tick [s, clock time]; else ``inf``."""
         return self._work_started
+
+    # ------------------------------------------------------------------ telemetry
+
+    @property
+    def recorder(self) -> Recorder | None:
+        """The telemetry recorder given, or ``None``."""
+        return self._recorder
+
+    def _tick_t(self) -> float:
+        # the running tick's wake-up since the run's first tick [s]
+        first = self._first_wake
+        return self._work_started - (self._work_started if first is None else first)
+
+    def record(self, loop: str, pid: PID, setpoint: float, measurement: float) -> None:
+        """From a step: record its PID's tick, with the tick's time and measured dt.
+
+        Parameters
+        ----------
+        loop : str
+            The loop's name (letters, digits, ``_`` and ``.``).
+        pid : PID
+            The loop's controller, after its update.
+        setpoint : float
+            The setpoint given to the update.
+        measurement : float
+            The measurement given to the update.
+
+        Raises
+        ------
+        RuntimeError
+            If the runner was built without a recorder.
+        """
+        rec = self._recorder
+        if rec is None:
+            raise RuntimeError("record() needs LoopRunner(..., recorder=Recorder(...))")
+        rec.record(loop, self._tick_t(), pid, setpoint, measurement, self._tick_dt)
+
+    def record_cascade(self, cascade: Cascade, prefix: str = "") -> None:
+        """From a step: record the levels of ``cascade`` that ran on its last update.
+
+        The step must give the cascade the measured dt (``cascade.update(..., dt=dt)``).
+
+        Parameters
+        ----------
+        cascade : Cascade
+            The chain, after its update.
+        prefix : str
+            The loops' common prefix (``<prefix>.<level name>``), or ``""``.
+
+        Raises
+        ------
+        RuntimeError
+            If the runner was built without a recorder.
+        """
+        rec = self._recorder
+        if rec is None:
+            raise RuntimeError("record_cascade() needs LoopRunner(..., recorder=Recorder(...))")
+        rec.record_cascade(self._tick_t(), cascade, self._tick_dt, prefix=prefix)
+
+    def _recording(self, step: Step, subs: list[_Due]) -> Step:
+        # the step and the sub-steps wrapped to keep the dt they are given, for record()
+        def timed(fn: Step) -> Step:
+            def call(dt: float) -> object:
+                self._tick_dt = dt
+                return fn(dt)
+
+            return call
+
+        for sub in subs:
+            sub.fn = timed(sub.fn)
+        return timed(step)
 
     # ------------------------------------------------------------------ control
 
@@ -776,6 +864,8 @@ class LoopRunner(_TimedLoop):
         rephase_s = _INF if reph is None else reph * period
         step = self._step
         subs = [_Due(fn, every) for fn, every in self._substeps]
+        if self._recorder is not None:  # telemetry: the steps keep their dt for record()
+            step = self._recording(step, subs)
         log = self._log
         wake_buf, late_buf, work_buf = log._wake, log._lateness, log._work
         cap = log.capacity

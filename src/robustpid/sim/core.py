@@ -18,7 +18,7 @@ import time
 from array import array
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -35,6 +35,9 @@ from robustpid.sim.parts import (
     _setpoint,
     _signal,
 )
+
+if TYPE_CHECKING:
+    from robustpid.telemetry import Recorder
 
 __all__ = [
     "CascadeLoop",
@@ -637,6 +640,7 @@ class Simulator:
         u0: Sequence[float] | None = None,
         *,
         on_divergence: str = "raise",
+        recorder: Recorder | None = None,
     ) -> SimResult:
         """Simulate ``seconds`` [s] from state ``x0`` (default the plant's initial state).
 
@@ -657,6 +661,12 @@ class Simulator:
             controller tick and every recorded row): ``"raise"`` :class:`SimulationDivergedError`
             (which carries the run up to then), or ``"stop"`` and return that run, marked
             :attr:`SimResult.diverged`.
+        recorder : Recorder or None
+            Telemetry for this run (:class:`robustpid.telemetry.Recorder`): every
+            :class:`PIDLoop` and every level of a :class:`CascadeLoop` recorded as a loop (a
+            cascade's as ``<loop name>.<level name>``) on each of its ticks, with the simulated
+            time and the ``dt`` it was given (see :mod:`robustpid.sim.recording`). The recorder
+            is not closed here. ``None``: no telemetry, at no cost per tick.
 
         Returns
         -------
@@ -718,6 +728,10 @@ class Simulator:
         active_acts = [(i, a) for i, a in enumerate(acts) if a is not None]
         passive_inputs = [i for i, a in enumerate(acts) if a is None]
         ticks = [(ctrl, every, j) for j, (ctrl, every) in enumerate(controllers)]
+        if recorder is not None:  # telemetry: this run's loops wrapped to record their ticks
+            from robustpid.sim.recording import recorded_ticks
+
+            ticks = recorded_ticks(ticks, recorder)
         constraints = [d for d in disturbances if type(d).after_step is not Disturbance.after_step]
         # the state is checked at every controller tick and every recorded row: every step
         # whose index is a multiple of the greatest common divisor of their periods

@@ -164,16 +164,35 @@ class CascadeChannel:
     ----------
     loops : tuple of LoopChannel
         One per level, outermost first, named ``<prefix>.<level>`` (or ``<level>``).
+
+    Parameters
+    ----------
+    cascade : Cascade
+        The chain.
+    loops : tuple of LoopChannel
+        Its levels' channels.
+    after_update : bool
+        See :meth:`Recorder.cascade`.
     """
 
     __slots__ = ("_cascade", "_dt_fast", "_faults", "_levels", "_sums", "_ticks", "loops")
 
-    def __init__(self, cascade: Cascade, loops: tuple[LoopChannel, ...]) -> None:
+    def __init__(
+        self, cascade: Cascade, loops: tuple[LoopChannel, ...], *, after_update: bool = False
+    ) -> None:
         self._cascade = cascade
         self.loops = loops
         self._levels = tuple(cascade.levels)
         self._sums = [0.0] * len(loops)
         self._ticks = [lv.ticks for lv in self._levels]
+        if after_update:
+            # made just after an update that is to be recorded: the levels that ran in it are
+            # not seen yet. The fastest level runs on every accepted tick, so its count is the
+            # cascade's, and a level ran on the tick whose index is a multiple of its divider.
+            n = max(lv.ticks for lv in self._levels if lv.divider == 1)
+            for k, lv in enumerate(self._levels):
+                if n > 0 and (n - 1) % lv.divider == 0:
+                    self._ticks[k] -= 1
         self._faults = cascade.fault_count
         self._dt_fast = 1.0 / cascade.rate_hz
 
@@ -333,8 +352,14 @@ class Recorder:
                 self.writer.update_config("loops", loops)
         return channel
 
-    def cascade(self, cascade: Cascade, prefix: str = "") -> CascadeChannel:
-        """The channel of a cascade: each level its own loop, ``<prefix>.<level name>``.
+    def cascade(
+        self, cascade: Cascade, prefix: str = "", *, after_update: bool = False
+    ) -> CascadeChannel:
+        """A channel for a cascade: each level its own loop, ``<prefix>.<level name>``.
+
+        Each call makes a new channel, which follows the cascade from its state now (make it
+        after a ``reset``, before the run's first tick); the levels' loops are those of
+        :meth:`loop`, made on the first call.
 
         Parameters
         ----------
@@ -343,6 +368,9 @@ class Recorder:
         prefix : str
             The loops' common prefix (``"altitude"`` gives ``altitude.velocity``), or ``""``
             for the levels' names alone.
+        after_update : bool
+            Whether the cascade's last update is still to be recorded by the channel's first
+            :meth:`~CascadeChannel.record` (``False``: the channel is made before the update).
 
         Raises
         ------
@@ -355,13 +383,11 @@ class Recorder:
             )
         if not isinstance(prefix, str):
             raise TypeError(f"prefix must be a str, got {prefix!r} ({type(prefix).__name__})")
-        found = self._cascades.get(id(cascade))
-        if found is not None:
-            return found
         loops = tuple(
             self.loop(f"{prefix}.{lv.name}" if prefix else lv.name, lv.pid) for lv in cascade.levels
         )
-        channel = self._cascades[id(cascade)] = CascadeChannel(cascade, loops)
+        after = _validate.flag("after_update", after_update)
+        channel = self._cascades[id(cascade)] = CascadeChannel(cascade, loops, after_update=after)
         return channel
 
     def record(
@@ -394,6 +420,10 @@ class Recorder:
     ) -> None:
         """Record the levels of ``cascade`` that ran on its last tick (see :meth:`cascade`).
 
+        The first call for a cascade makes its channel and records the levels that ran in
+        the update just made (call it after every update from the first one: a channel made
+        in the middle of a run gives a slower level a short first interval).
+
         Parameters
         ----------
         t_s : float
@@ -407,7 +437,7 @@ class Recorder:
         """
         channel = self._cascades.get(id(cascade))
         if channel is None:
-            channel = self.cascade(cascade, prefix)
+            channel = self.cascade(cascade, prefix, after_update=True)
         channel.record(t_s, dt_s)
 
     # ------------------------------------------------------------------ figures

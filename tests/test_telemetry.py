@@ -556,3 +556,32 @@ def test_the_loop_runner_without_a_recorder_refuses_record() -> None:
     assert runner.recorder is None
     with pytest.raises(RuntimeError, match="recorder"):
         runner.record("x", PID(1.0), 0.0, 0.0)
+
+
+# ----------------------------------------------------------------------------- the command line
+
+
+def test_sim_record_writes_the_format_of_the_suffix(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from robustpid.cli import main
+
+    mcap_path, csv_path = tmp_path / "motor.mcap", tmp_path / "motor.csv"
+    assert main(["sim", "dc_motor", "--seconds", "0.2", "--record", str(mcap_path)]) == 0
+    assert main(["sim", "dc_motor", "--seconds", "0.2", "--record", str(csv_path)]) == 0
+    ticks, meta, _ = read_mcap(mcap_path)
+    (topic,) = ticks
+    config = json.loads(meta["robustpid"]["config"])
+    assert config["plant"] == "dc_motor" and config["rig"]["physics_hz"] > 0
+    loop = topic[len(LOOP_TOPIC_PREFIX) :]
+    assert loop in config["loops"]
+    _, rows = read_csv(csv_path)
+    assert [float(r["command"]) for r in rows] == [t["command"] for t in ticks[topic]]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["motor.csv", "motor.mcap"]
+    capsys.readouterr()
+    # a setup without a PID loop, a suffix that names no format: one line, status 2, no file
+    assert main(["sim", "quadrotor", "--seconds", "0.2", "--record", str(tmp_path / "q.mcap")]) == 2
+    assert main(["sim", "dc_motor", "--record", str(tmp_path / "m.txt")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "PIDLoop" in err[0] and ".mcap or .csv" in err[1]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["motor.csv", "motor.mcap"]

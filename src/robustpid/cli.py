@@ -73,9 +73,21 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _telemetry_file(text: str) -> str:
+    # sim --record: an output_file whose suffix names the format
+    path = output_file(text)
+    if Path(path).suffix.lower() not in (".mcap", ".csv"):
+        raise argparse.ArgumentTypeError(f"{text!r} must end in .mcap or .csv (the format)")
+    return path
+
+
+_telemetry_file.__name__ = "output_file"  # the kind of check, as argparse and the tests name it
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
-    distinct_outputs(args, "json", "plot")
-    _cliargs.require("numpy", *(["matplotlib"] if args.plot else []))
+    distinct_outputs(args, "json", "plot", "record")
+    mcap = ["mcap"] if args.record and args.record.lower().endswith(".mcap") else []
+    _cliargs.require("numpy", *(["matplotlib"] if args.plot else []), *mcap)
     from robustpid.sim import PLANTS, default_simulator, result_metrics
 
     if args.list:
@@ -98,7 +110,10 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         seconds = scenario_s if seconds is None else seconds
     else:
         sim, x0 = default_simulator(args.plant, seed=args.seed)
-    result = sim.run(10.0 if seconds is None else seconds, x0)
+    if args.record:
+        result = _recorded_run(args, sim, x0, 10.0 if seconds is None else seconds)
+    else:
+        result = sim.run(10.0 if seconds is None else seconds, x0)
     report = {
         "plant": args.plant,
         "scenario": args.scenario,
@@ -127,6 +142,32 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
             plot_result(result, args.plot)
     return 0
+
+
+def _recorded_run(args: argparse.Namespace, sim: Any, x0: Any, seconds: float) -> Any:
+    # sim --record: the run's PID loops to a telemetry file, written whole or not at all
+    import dataclasses
+
+    from robustpid.sim import CascadeLoop, PIDLoop
+    from robustpid.telemetry import Recorder
+
+    if not any(isinstance(c, (PIDLoop, CascadeLoop)) for c in sim.controllers):
+        kinds = ", ".join(sorted({type(c).__name__ for c in sim.controllers}))
+        raise UsageError(
+            f"--record: the {args.plant} setup's controller ({kinds}) is not a PIDLoop or "
+            "CascadeLoop, the loops the recorder knows"
+        )
+    rig = RIGS[args.plant]
+    config = {
+        "plant": args.plant,
+        "scenario": args.scenario,
+        "seed": args.seed,
+        "seconds": seconds,
+        "physics_hz": sim.physics_hz,
+        "rig": dataclasses.asdict(rig) if dataclasses.is_dataclass(rig) else repr(rig),
+    }
+    with _files.atomic_path(args.record) as tmp, Recorder(tmp, config=config) as rec:
+        return sim.run(seconds, x0, recorder=rec)
 
 
 class _Progress:
@@ -369,6 +410,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument("--plot", type=image_file, metavar="PATH", help="write a PNG of the traces")
     sim.add_argument("--json", type=output_file, metavar="PATH", help="write the figures as JSON")
+    sim.add_argument(
+        "--record",
+        type=_telemetry_file,
+        metavar="PATH",
+        help="write every tick of the PID loops as telemetry, .mcap (JSON with schemas, "
+        "Foxglove; needs robustpid[logs]) or .csv, the format from the suffix",
+    )
     sim.set_defaults(func=_cmd_sim)
 
     from robustpid.realtime.command import register as register_loop_check

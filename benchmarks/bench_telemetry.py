@@ -30,7 +30,6 @@ import math
 import statistics
 import sys
 import tempfile
-import time
 import timeit
 from collections.abc import Callable
 from pathlib import Path
@@ -165,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
         f"robustpid {robustpid.__version__}: telemetry at {RATE_HZ:g} Hz, "
         f"{args.rounds} rounds of {args.seconds:g} s per configuration (work per tick)\n"
     )
-    print(f"{'configuration':<16} {'median us':>10} {'p99 us':>8} {'overhead us':>12} {'range':>14}")
+    head = f"{'configuration':<16} {'median us':>10} {'p99 us':>8} {'overhead us':>12}"
+    print(f"{head} {'range':>14}")
     for config in CONFIGS:
         w = sorted(work[config])
         med = statistics.median(w) * 1e6

@@ -49,6 +49,7 @@ PUBLIC = (
     "robustpid.analysis",
     "robustpid.batch",
     "robustpid.sim.mujoco_bridge",
+    "robustpid.telemetry",
 )
 #: Code spans that look like names but are not robustpid's API (symbols, the write-up's and
 #: simple-pid's names, Python's).

@@ -86,6 +86,17 @@ class LoopChannel:
 
     Made by :meth:`Recorder.loop`.
 
+    Parameters
+    ----------
+    name : str
+        The loop's name (checked by :meth:`Recorder.loop`).
+    pid : PID
+        Its controller.
+    index : int
+        Its number in the recorder (the ticks in the buffer carry it).
+    append : callable
+        The buffer's ``append``.
+
     Attributes
     ----------
     name : str

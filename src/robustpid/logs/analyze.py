@@ -53,6 +53,21 @@ def _plain(value: object) -> Any:
     return value
 
 
+def _lower(text: str) -> str:
+    return text[:1].lower() + text[1:]
+
+
+def _figures(estimate: Any) -> str:
+    # the excitation and coherence figures of an estimate, for a reason's sentence
+    ev = estimate.evidence or {}
+    shown = []
+    for key, label in (("setpoint_std", "setpoint std"), ("coherence", "coherence")):
+        value = _finite_or_none(ev.get(key))
+        if value is not None:
+            shown.append(f"{label} {value:.3g}")
+    return ", ".join(shown) or "no excitation figures"
+
+
 def analyze_loop(
     loop: LoopSignals,
     *,
@@ -80,10 +95,7 @@ def analyze_loop(
         saturation: :func:`robustpid.analysis.closedloop.loop_report`); ``gains``, ``sources``,
         ``units``, ``samples``, ``rate_hz``, ``span_s``.
     """
-    from robustpid.analysis.closedloop import (  # type: ignore[import-not-found]
-        estimate_step_response,
-        loop_report,
-    )
+    from robustpid.analysis.closedloop import estimate_step_response, loop_report
 
     out: dict[str, Any] = {
         "sources": dict(loop.sources),
@@ -107,12 +119,21 @@ def analyze_loop(
     if estimate is not None:
         evidence["estimate"] = _plain(estimate.evidence)
     out["evidence"] = evidence
+    reason: str | None
     if loop.flying is False:
         excited = False
         reason = f"no step response: {loop.flying_reason}"
-        why = estimate.reason if estimate is not None else estimate_error
-        if why:
-            reason += f"; and {why[0].lower() + why[1:]}"
+        if estimate is not None and estimate.excited:
+            # the data alone would pass: say so, and why it does not count
+            reason += (
+                f"; the setpoint and the measurement do move together ({_figures(estimate)}), "
+                "but without a flight the measurement is not the closed loop's response"
+            )
+        elif estimate is not None:
+            reason += f"; and {_lower(estimate.reason or 'the setpoint does not excite it')}"
+            reason += f" ({_figures(estimate)})"
+        elif estimate_error:
+            reason += f"; and {_lower(estimate_error)}"
     elif estimate is None:
         excited = False
         reason = f"no step response: {estimate_error}"
@@ -123,7 +144,7 @@ def analyze_loop(
             why = reason or "the estimator found the loop not excited"
             if why.lower().startswith("no step response"):
                 why = why.split(":", 1)[-1].strip()
-            reason = f"no step response: {why[0].lower() + why[1:]}"
+            reason = f"no step response: {_lower(why)} ({_figures(estimate)})"
             if loop.flying:  # the vehicle flew: say so, with the figures, beside the reason
                 reason += f"; {loop.flying_reason}"
     out["excited"] = excited

@@ -471,7 +471,7 @@ def run_tune_log(args: argparse.Namespace) -> int:
     distinct_outputs(args, "json")
     require("numpy", "scipy", "control")
     from robustpid.logs import loop_names, loop_signals
-    from robustpid.tuning.fromlog import tune_from_log  # type: ignore[import-not-found]
+    from robustpid.tuning.fromlog import tune_from_log
 
     table = _read(args)
     axis = getattr(args, "log_axis", None)
@@ -486,13 +486,10 @@ def run_tune_log(args: argparse.Namespace) -> int:
         flush=True,
     )
     result = tune_from_log(loop, gains=args.gains)
-    text = result.format() if callable(getattr(result, "format", None)) else str(result)
-    print(text)
+    print(result.format())
     if args.json:
-        to_dict = getattr(result, "to_dict", None)
-        write_json(args.json, to_dict() if callable(to_dict) else result)
-    refused = getattr(result, "refused", None)
-    if refused:
-        print(f"robustpid tune: refused: {refused}", file=sys.stderr)
+        write_json(args.json, result.to_dict())
+    if result.refused:
+        print(f"robustpid tune: refused: {result.refused}", file=sys.stderr)
         return 1
     return 0

@@ -424,3 +424,36 @@ def test_the_short_flight_flew_and_its_rate_setpoint_hardly_moves() -> None:
     assert np.std(loop.setpoint) < 0.02  # roll rate setpoint std ~0.01 rad/s in flight
     att = loop_signals(table, "roll_angle")
     assert att.units == "rad" and np.max(np.abs(att.measurement)) < 0.2
+
+
+# ------------------------------------------------------- telemetry's own writers, read back
+
+
+@pytest.mark.parametrize("suffix", [".mcap", ".csv"])
+def test_telemetrys_own_files_read_back_with_gains_and_limits(tmp_path: Path, suffix: str) -> None:
+    from robustpid import PID
+    from robustpid.logs import analyze_log
+    from robustpid.telemetry import Recorder
+
+    logfiles.install_closedloop_standin()
+    path = tmp_path / f"run{suffix}"
+    rate, tau = 500.0, 0.05
+    _, sp, _, _ = logfiles.simulated_loop(seconds=20.0, rate_hz=rate)
+    pid = PID(4.0, 60.0, 0.0, output_limits=(-3.0, 3.0))
+    y, a = 0.0, math.exp(-1.0 / (rate * tau))
+    with Recorder(path, config={"rig": "first-order"}) as rec:
+        loop = rec.loop("speed", pid)
+        for k, target in enumerate(sp.tolist()):
+            u = pid.update(target, y, 1.0 / rate)
+            loop.record(k / rate, target, y, 1.0 / rate)
+            y = a * y + (1 - a) * u  # a first-order plant of unit gain
+    table = read_log(path)
+    assert table.format == suffix[1:] and loop_names(table) == ["speed"]
+    signals = loop_signals(table, "speed")
+    assert signals.gains == {"kp": 4.0, "ki": 60.0, "kd": 0.0}
+    assert signals.limits == (-3.0, 3.0)
+    assert np.allclose(signals.setpoint, sp[: signals.setpoint.size])
+    report, _ = analyze_log(table)
+    speed = report["axes"]["speed"]
+    assert speed["excited"] is True, speed["reason"]
+    assert 0.0 <= speed["report"]["saturation_share"] < 0.5  # the limits came from the config

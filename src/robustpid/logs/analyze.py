@@ -169,7 +169,13 @@ def analyze_loop(
             out[key] = None
             out[f"{key}_reason"] = reason
     try:
-        report = loop_report(loop.t_s, loop.setpoint, loop.measurement, command=loop.command)
+        report = loop_report(
+            loop.t_s,
+            loop.setpoint,
+            loop.measurement,
+            command=loop.command,
+            limits=loop.limits if loop.command is not None else None,
+        )
         out["report"] = _plain(report)
     except ValueError as exc:
         out["report"] = None

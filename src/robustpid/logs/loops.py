@@ -90,6 +90,9 @@ class LoopSignals:
         Whether the vehicle flew in the log, ``None`` where the log cannot tell.
     flying_reason : str
         One sentence with the figures.
+    limits : tuple of (float, float) or None
+        The command's limits where known (robustpid: the PID's ``output_limits``; PX4: the
+        normalised torque setpoint's -1 to 1).
     """
 
     axis: str
@@ -103,6 +106,7 @@ class LoopSignals:
     evidence: dict[str, object] = field(default_factory=dict)
     flying: bool | None = None
     flying_reason: str = ""
+    limits: tuple[float, float] | None = None
 
     @property
     def rate_hz(self) -> float:
@@ -207,6 +211,7 @@ def loop_signals(
     sources: dict[str, str]
     units = ""
     gains: dict[str, float] = {}
+    limits: tuple[float, float] | None = None
     derived: dict[str, Signal] = {}
     if setpoint is not None or measurement is not None:
         if setpoint is None or measurement is None:
@@ -219,7 +224,7 @@ def loop_signals(
         sources = {"setpoint": prefix + "setpoint", "measurement": prefix + "measurement"}
         if prefix + "command" in table:
             sources["command"] = prefix + "command"
-        gains = _config_gains(table.metadata.get("config"), axis)
+        gains, limits = _config_gains(table.metadata.get("config"), axis)
     elif table.format == "ulog" and axis in RATE_AXES:
         found = _rate_sources(table, axis)
         if found is None:
@@ -230,6 +235,7 @@ def loop_signals(
         sources = found
         units = "rad/s"
         gains = _px4_rate_gains(table.params, axis)
+        limits = (-1.0, 1.0) if "command" in sources else None  # normalised torque
     elif table.format == "ulog" and axis in ATTITUDE_AXES:
         derived = _attitude_signals(table, axis)
         sources = {k: s.name for k, s in derived.items()}
@@ -281,6 +287,7 @@ def loop_signals(
         evidence=evidence,
         flying=flying,
         flying_reason=flying_reason,
+        limits=limits,
     )
 
 
@@ -509,15 +516,17 @@ def _motors(
 # --------------------------------------------------------------------------------- ours
 
 
-def _config_gains(config: str | None, loop: str) -> dict[str, float]:
-    # the loop's kp/ki/kd (and kff) from robustpid's configuration JSON: the dict named after the
-    # loop, or whose "name" is the loop; else the only dict with gains
+def _config_gains(
+    config: str | None, loop: str
+) -> tuple[dict[str, float], tuple[float, float] | None]:
+    # the loop's kp/ki/kd (and kff) and output_limits from robustpid's configuration JSON: the
+    # dict named after the loop, or whose "name" is the loop; else the only dict with gains
     if not config:
-        return {}
+        return {}, None
     try:
         data = json.loads(config)
     except ValueError:
-        return {}
+        return {}, None
     found: list[tuple[bool, dict[str, Any]]] = []
 
     def walk(node: object, key: str | None) -> None:
@@ -535,10 +544,15 @@ def _config_gains(config: str | None, loop: str) -> dict[str, float]:
     named = [d for ok, d in found if ok]
     chosen = named[0] if named else (found[0][1] if len(found) == 1 else None)
     if chosen is None:
-        return {}
+        return {}, None
     out = {}
     for key in ("kp", "ki", "kd", "kff"):
         val = chosen.get(key)
         if isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val):
             out[key] = float(val)
-    return out
+    lim = chosen.get("output_limits")
+    limits = None
+    if isinstance(lim, list) and len(lim) == 2 and all(isinstance(x, (int, float)) for x in lim):
+        lo, hi = float(lim[0]), float(lim[1])
+        limits = (lo, hi) if math.isfinite(lo) and math.isfinite(hi) and hi > lo else None
+    return out, limits

@@ -170,7 +170,7 @@ def test_the_formats_of_the_command_are_the_librarys() -> None:
 def test_analyze_the_bench_log(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out_json, out_png = tmp_path / "s.json", tmp_path / "s.png"
     argv = ["analyze", str(shared_log("sample.ulg")), "--json", str(out_json)]
-    status, _out, err = run([*argv, "--plot", str(out_png)], capsys)
+    status, out, err = run([*argv, "--plot", str(out_png)], capsys)
     assert status == 0, err
     report = strict_json(out_json.read_text())
     for name, axis in report["axes"].items():
@@ -178,6 +178,11 @@ def test_analyze_the_bench_log(tmp_path: Path, capsys: pytest.CaptureFixture[str
         assert "never armed" in axis["reason"] and "900 to 900 us" in axis["reason"]
         assert "setpoint" in axis["evidence"]["estimate"] or axis["evidence"]["estimate"]
     assert out_png.stat().st_size > 10_000
+    # the guide quotes the roll line as printed
+    guide = (Path(__file__).resolve().parents[1] / "docs" / "guides" / "logs.md").read_text()
+    quoted = guide.split("```text\n", 1)[1].split("```", 1)[0]
+    (printed,) = [line for line in out.splitlines() if line.startswith("roll: ")]
+    assert " ".join(quoted.split()) == printed
 
 
 def test_analyze_the_short_flight(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -191,6 +196,10 @@ def test_analyze_the_short_flight(tmp_path: Path, capsys: pytest.CaptureFixture[
         assert axis["flying"] is True
         assert "armed" in axis["reason"] and "motor" in axis["reason"]  # the flight's figures
         assert axis["evidence"]["estimate"]  # the excitation's figures
+    # the guide's figures: the roll rate setpoint's std 0.01 rad/s, about 3 x the gyro's noise
+    roll = report["axes"]["roll"]["evidence"]["estimate"]
+    assert round(roll["setpoint_std"], 2) == 0.01
+    assert 2.5 < roll["setpoint_std"] / roll["noise_std"] < 3.5
 
 
 # ------------------------------------------------------------------------ tune --log

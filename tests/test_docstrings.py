@@ -36,6 +36,7 @@ MODULES = [
     "robustpid.plotting",
     "robustpid.sweep",
     "robustpid.telemetry",
+    "robustpid.logs",
 ]
 
 

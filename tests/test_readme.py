@@ -50,6 +50,7 @@ PUBLIC = (
     "robustpid.batch",
     "robustpid.sim.mujoco_bridge",
     "robustpid.telemetry",
+    "robustpid.logs",
 )
 #: Code spans that look like names but are not robustpid's API (symbols, the write-up's and
 #: simple-pid's names, Python's).

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from robustpid.logs.table import Signal, SignalTable
+from robustpid.telemetry import LOOP_TOPIC_PREFIX
 
 __all__ = [
     "ATTITUDE_AXES",
@@ -162,11 +163,15 @@ def loop_names(table: SignalTable) -> list[str]:
     return []
 
 
+#: robustpid's loops' signals: "robustpid/<loop>.<field>" (the MCAP topic without its "/")
+_OURS = LOOP_TOPIC_PREFIX.lstrip("/")
+
+
 def _our_loops(table: SignalTable) -> list[str]:
     loops = []
     for name in table.signals:
-        if name.startswith("robustpid/") and name.endswith(".setpoint"):
-            loops.append(name[len("robustpid/") : -len(".setpoint")])
+        if name.startswith(_OURS) and name.endswith(".setpoint"):
+            loops.append(name[len(_OURS) : -len(".setpoint")])
     return sorted(loops)
 
 
@@ -220,7 +225,7 @@ def loop_signals(
         if command is not None:
             sources["command"] = command
     elif axis in _our_loops(table):
-        prefix = f"robustpid/{axis}."
+        prefix = f"{_OURS}{axis}."
         sources = {"setpoint": prefix + "setpoint", "measurement": prefix + "measurement"}
         if prefix + "command" in table:
             sources["command"] = prefix + "command"

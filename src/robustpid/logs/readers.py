@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from robustpid.logs.table import FORMATS, SignalTable, _table_from
+from robustpid.telemetry import LOOP_TOPIC_PREFIX
 
 __all__ = ["LogError", "detect_format", "read_log"]
 
@@ -40,8 +41,6 @@ ULOG_MAGIC = b"ULog\x01\x12\x35"
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 #: The first bytes of an SQLite 3 database (a ROS 2 bag's ``.db3``).
 SQLITE_MAGIC = b"SQLite format 3\x00"
-#: The prefix of robustpid's loop channels in MCAP and of its signals' names.
-LOOP_TOPIC_PREFIX = "/robustpid/"
 #: The longest array a message field may hold to be read element by element (an image is not).
 MAX_ARRAY = 64
 #: The tick fields of robustpid's telemetry that are not series (read as the time or skipped).
@@ -576,7 +575,7 @@ def _read_our_csv(
         t = cols["t_s"][rows]
         for name, values in cols.items():
             if name not in ("t_s",):
-                series[f"robustpid/{loop}.{name}"] = (t, values[rows])
+                series[f"{LOOP_TOPIC_PREFIX.lstrip('/')}{loop}.{name}"] = (t, values[rows])
     notes = [f"column {c!r} is not numeric, skipped" for c in other]
     return _table_from("csv", path.name, series, metadata=metadata, notes=notes)
 

@@ -200,6 +200,16 @@ def _summary_lines(report: dict[str, Any]) -> list[str]:
                 f"{k} {v:.3g}" if isinstance(v, float) else f"{k} {v}" for k, v in est.items()
             )
             lines.append(f"  evidence: {shown}")
+        window = (entry.get("evidence", {}).get("flight") or {}).get("analysed_s")
+        if window:
+            lines.append(f"  analysed: the flight, {window[0]:.1f} s to {window[1]:.1f} s")
+        for role, gap in (entry.get("gaps") or {}).items():
+            if gap.get("count"):
+                lines.append(
+                    f"  dropouts of the {role} ({gap['name']}): {gap['count']} longer than "
+                    f"{gap['factor']:g} x its median interval, the longest "
+                    f"{1e3 * gap['longest_s']:.3g} ms, {100 * gap['share']:.2g}% of the time"
+                )
     return lines
 
 
@@ -318,7 +328,10 @@ def register(subparsers: Any) -> None:
             "judge (the vehicle never armed, the motors idle, a setpoint that does not excite "
             "the loop) gets no step response and the reason, with the evidence."
         ),
-        epilog=exit_statuses(),
+        epilog=exit_statuses()
+        + "\n\nA log that cannot be read (missing, truncated, of no known format, without a "
+        "column named) is a usage error, status 2. A loop without a step response is a finding, "
+        "said with its reason: status 0.",
     )
     cmd.add_argument(
         "log", nargs="?", help="the log: a .ulg, an .mcap, a ROS 2 bag folder, or a .csv"

@@ -5,10 +5,9 @@
   content is known;
 - :func:`simulated_loop`: a first-order closed loop driven by random setpoint steps, with its
   true step response known (1 - exp(-t / tau));
-- :func:`write_our_mcap`, :func:`write_our_csv`: robustpid's telemetry as INTERFACE section 1
-  of the session describes it, written by hand with the ``mcap`` package and ``csv``;
-- :func:`install_closedloop_standin`: until ``robustpid.analysis.closedloop`` exists, a small
-  least-squares deconvolution with the same interface (tests only).
+- :func:`write_our_mcap`, :func:`write_our_csv`: robustpid's telemetry in its file formats
+  (the topics, schema name, metadata record and CSV header of :mod:`robustpid.telemetry`),
+  written by hand with the ``mcap`` package and ``csv``, with a null sample in it.
 """
 
 from __future__ import annotations
@@ -16,30 +15,14 @@ from __future__ import annotations
 import json
 import math
 import struct
-import sys
-import types
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from robustpid.telemetry import LOOP_TOPIC_PREFIX, METADATA_NAME, SCHEMA_NAME, TICK_FIELDS
+
 ULOG_MAGIC = b"ULog\x01\x12\x35"
-TICK_FIELDS = (
-    "t_s",
-    "dt_s",
-    "setpoint",
-    "measurement",
-    "p",
-    "i",
-    "d",
-    "ff",
-    "command",
-    "saturated",
-    "slew_limited",
-    "fault",
-    "fault_count",
-)
 
 # ----------------------------------------------------------------------------------- ULog
 
@@ -216,12 +199,12 @@ def write_our_mcap(path: Path, *, seconds: float = 30.0, chunk_size: int = 1 << 
         writer = Writer(fh, chunk_size=chunk_size)
         writer.start(profile="", library="tests")
         sid = writer.register_schema(
-            name="robustpid.LoopTick", encoding="jsonschema", data=json.dumps(schema).encode()
+            name=SCHEMA_NAME, encoding="jsonschema", data=json.dumps(schema).encode()
         )
         cid = writer.register_channel(
-            topic="/robustpid/roll_rate", message_encoding="json", schema_id=sid
+            topic=f"{LOOP_TOPIC_PREFIX}roll_rate", message_encoding="json", schema_id=sid
         )
-        writer.add_metadata("robustpid", {"config": json.dumps(CONFIG), "version": "0.0.test"})
+        writer.add_metadata(METADATA_NAME, {"config": json.dumps(CONFIG), "version": "0.0.test"})
         for tick in _ticks("roll_rate", t, sp, y, u):
             ns = round(tick["t_s"] * 1e9)
             writer.add_message(cid, log_time=ns, publish_time=ns, data=json.dumps(tick).encode())
@@ -243,106 +226,3 @@ def write_our_csv(path: Path, *, seconds: float = 30.0) -> Path:
             lines.append(loop + "," + ",".join(cells))
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-# --------------------------------------------------------------- the estimator's stand-in
-
-
-@dataclass(frozen=True)
-class StepEstimate:
-    """As robustpid.analysis.closedloop.StepEstimate (the session's INTERFACE section 3)."""
-
-    t_s: np.ndarray
-    y: np.ndarray
-    spread: np.ndarray
-    windows: int
-    excited: bool
-    reason: str | None
-    evidence: dict[str, float] = field(default_factory=dict)
-    rise_time_s: float | None = None
-    overshoot_pct: float | None = None
-    settling_time_s: float | None = None
-
-
-@dataclass(frozen=True)
-class LoopReport:
-    """A part of robustpid.analysis.closedloop.LoopReport."""
-
-    tracking_rms: float
-    tracking_max: float
-
-
-def _estimate(
-    t_s: Any, setpoint: Any, measurement: Any, *, window_s: Any = None, horizon_s: Any = None
-) -> StepEstimate:
-    # least squares FIR from setpoint to measurement over windows; step = cumulative sum
-    t = np.asarray(t_s, float)
-    u = np.asarray(setpoint, float)
-    y = np.asarray(measurement, float)
-    if t.size < 50:
-        raise ValueError("too few samples")
-    dt = float(t[1] - t[0])
-    std = float(np.std(u))
-    evidence = {"setpoint_std": std}
-    empty = np.zeros(0)
-    if std < 0.02:
-        return StepEstimate(
-            empty,
-            empty,
-            empty,
-            0,
-            False,
-            f"The setpoint hardly moves (std {std:.3g}, below 0.02).",
-            evidence,
-        )
-    m = int((horizon_s or 0.3) / dt)
-    win = int((window_s or 5.0) / dt)
-    steps = []
-    for start in range(0, u.size - win + 1, win // 2):
-        uu, yy = u[start : start + win] - u[start], y[start : start + win] - y[start]
-        cols = [np.concatenate([np.zeros(k), uu[: uu.size - k]]) for k in range(m)]
-        x = np.stack(cols, axis=1)
-        h = np.linalg.solve(x.T @ x + 1e-9 * np.eye(m), x.T @ yy)  # the normal equations
-        steps.append(np.cumsum(h))
-    arr = np.array(steps)
-    mean, spread = arr.mean(axis=0), arr.std(axis=0)
-    pred = np.convolve(u - u.mean(), np.diff(np.concatenate([[0.0], mean])))[: u.size]
-    resid = (y - y.mean()) - pred
-    coherence = 1.0 - float(np.var(resid) / max(np.var(y), 1e-30))
-    evidence["coherence"] = coherence
-    if coherence < 0.5:
-        return StepEstimate(
-            empty,
-            empty,
-            empty,
-            len(steps),
-            False,
-            f"The measurement does not follow the setpoint (coherence {coherence:.2f}).",
-            evidence,
-        )
-    ts = np.arange(m) * dt
-    final = float(mean[-1])
-    rise = float(ts[np.argmax(mean >= 0.9 * final)] - ts[np.argmax(mean >= 0.1 * final)])
-    over = max(0.0, (float(mean.max()) - final) / final * 100.0)
-    outside = np.flatnonzero(np.abs(mean - final) > 0.05 * abs(final))
-    settle = float(ts[outside[-1] + 1]) if outside.size and outside[-1] + 1 < m else None
-    return StepEstimate(ts, mean, spread, len(steps), True, None, evidence, rise, over, settle)
-
-
-def _report(t_s: Any, setpoint: Any, measurement: Any, **_: Any) -> LoopReport:
-    e = np.asarray(setpoint, float) - np.asarray(measurement, float)
-    return LoopReport(float(np.sqrt(np.mean(e * e))), float(np.max(np.abs(e))))
-
-
-def install_closedloop_standin() -> bool:
-    """Put the stand-in in ``sys.modules`` where the real module is missing; True if it did."""
-    try:
-        import robustpid.analysis.closedloop  # noqa: F401
-    except ImportError:
-        module = types.ModuleType("robustpid.analysis.closedloop")
-        module.estimate_step_response = _estimate  # type: ignore[attr-defined]
-        module.loop_report = _report  # type: ignore[attr-defined]
-        module.StepEstimate = StepEstimate  # type: ignore[attr-defined]
-        sys.modules["robustpid.analysis.closedloop"] = module
-        return True
-    return False

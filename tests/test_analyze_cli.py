@@ -24,11 +24,6 @@ from test_logs import shared_log
 TAU_S = 0.05  # the simulated loop's time constant (logfiles.simulated_loop)
 
 
-@pytest.fixture(autouse=True)
-def _estimator() -> None:
-    logfiles.install_closedloop_standin()
-
-
 def run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
     status = main(argv)
     out, err = capsys.readouterr()
@@ -250,6 +245,17 @@ def test_tune_log_hands_the_loop_and_the_gains_over(
     status, _, err = run(["tune", "--log", str(bench)], capsys)
     assert status == 1 and "refused: the vehicle never armed" in err
     assert fake_fromlog[-1][0].axis == "roll" and fake_fromlog[-1][1] is None
+    # a CSV from another tool, its columns named
+    t, sp, y, _ = logfiles.simulated_loop(seconds=5.0)
+    csv = tmp_path / "other.csv"
+    rows = zip(t.tolist(), sp.tolist(), y.tolist(), strict=True)
+    csv.write_text("t_s,sp,y\n" + "".join(f"{a},{b},{c}\n" for a, b, c in rows))
+    argv = ["tune", "--log", str(csv), "--setpoint", "sp", "--measurement", "y"]
+    status, _, err = run(argv, capsys)
+    assert status == 0, err
+    assert fake_fromlog[-1][0].sources == {"setpoint": "sp", "measurement": "y"}
+    status, _, err = run(["tune", "--log", str(csv)], capsys)
+    one_line_error(status, err, "--setpoint COL --measurement COL")
 
 
 @pytest.mark.parametrize(
@@ -265,6 +271,7 @@ def test_tune_log_hands_the_loop_and_the_gains_over(
         (["tune", "--log", "x.ulg", "--gains", "kq=1"], ["gains", "kq=1"]),
         (["tune", "--log", "x.ulg", "--gains", "kp=1,kp=2"], ["twice"]),
         (["tune", "--log", "missing.ulg"], ["no such file"]),
+        (["tune", "dc_motor", "--setpoint", "sp"], ["--setpoint", "--log only"]),
     ],
 )
 def test_tune_log_refuses_what_does_not_apply(

@@ -546,6 +546,10 @@ FREE_TEXT = {
     ("analyze", "--measurement"),
     ("analyze", "--command"),
     ("tune", "--log"),
+    ("tune", "--time"),
+    ("tune", "--setpoint"),
+    ("tune", "--measurement"),
+    ("tune", "--command"),
 }
 NUMBER_TEXTS = ("-1", "0", "nan", "inf", "-inf", "1e308", "1e400", "abc", "")
 

@@ -291,9 +291,10 @@ def test_a_killed_writers_mcap_reads_up_to_its_last_complete_chunk(tmp_path: Pat
 # ---------------------------------------------------------------------------- ROS 2
 
 
-def test_a_ros2_bag_gives_numeric_fields_at_the_header_stamps(tmp_path: Path) -> None:
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_a_ros2_bag_gives_numeric_fields_at_the_header_stamps(tmp_path: Path, storage: str) -> None:
     pytest.importorskip("rosbags")
-    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE)
@@ -304,7 +305,8 @@ def test_a_ros2_bag_gives_numeric_fields_at_the_header_stamps(tmp_path: Path) ->
     Vec = store.types["geometry_msgs/msg/Vector3"]
     Float = store.types["std_msgs/msg/Float64"]
     bag = tmp_path / "bag"
-    with Writer(bag, version=8) as writer:
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    with Writer(bag, version=8, storage_plugin=plugin) as writer:
         imu = writer.add_connection("/imu", Imu.__msgtype__, typestore=store)
         cmd = writer.add_connection("/cmd", Float.__msgtype__, typestore=store)
         for k in range(50):
@@ -329,9 +331,10 @@ def test_a_ros2_bag_gives_numeric_fields_at_the_header_stamps(tmp_path: Path) ->
     assert np.allclose(np.diff(w.t_s), 0.02)  # the header stamps' spacing
     assert "imu.orientation_covariance[8]" in table and "cmd.data" in table
     assert any("header stamps" in n for n in table.notes)
-    # a bag's .db3 with its metadata.yaml beside it is the bag
-    (db3,) = bag.glob("*.db3")
-    assert detect_format(db3) == "rosbag2"
+    # a bag's .db3 or .mcap with its metadata.yaml beside it is the bag, read as the bag
+    (storage_file,) = bag.glob("*.db3" if storage == "sqlite3" else "*.mcap")
+    assert detect_format(storage_file) == "rosbag2"
+    assert np.allclose(read_log(storage_file)["cmd.data"].values, 2.0 * np.arange(50))
 
 
 # ------------------------------------------------------------------------------ CSV
@@ -435,7 +438,6 @@ def test_telemetrys_own_files_read_back_with_gains_and_limits(tmp_path: Path, su
     from robustpid.logs import analyze_log
     from robustpid.telemetry import Recorder
 
-    logfiles.install_closedloop_standin()
     path = tmp_path / f"run{suffix}"
     rate, tau = 500.0, 0.05
     _, sp, _, _ = logfiles.simulated_loop(seconds=20.0, rate_hz=rate)

@@ -310,6 +310,27 @@ def plot_analysis(report: dict[str, Any], loops: dict[str, Any], path: str) -> N
     plt.close(fig)
 
 
+def _csv_options(parser: argparse.ArgumentParser, only: str) -> None:
+    # the columns of a CSV from another tool (``only``: "--log only, " where they are optional)
+    parser.add_argument(
+        "--time", metavar="COL", help=f"{only}CSV: the time column (default: detected)"
+    )
+    parser.add_argument(
+        "--time-unit",
+        choices=TIME_UNITS,
+        default=None,
+        help=f"{only}CSV: the time column's unit (default: from its name, else from its step)",
+    )
+    parser.add_argument("--setpoint", metavar="COL", help=f"{only}CSV: the setpoint column")
+    parser.add_argument("--measurement", metavar="COL", help=f"{only}CSV: the measurement column")
+    parser.add_argument(
+        "--command",
+        dest="command_column",
+        metavar="COL",
+        help=f"{only}CSV: the controller output column",
+    )
+
+
 def register(subparsers: Any) -> None:
     """Add ``analyze`` to the ``robustpid`` command's sub-parsers.
 
@@ -351,18 +372,7 @@ def register(subparsers: Any) -> None:
     cmd.add_argument(
         "--format", choices=FORMATS, default=None, help="the log's format (default: detected)"
     )
-    cmd.add_argument("--time", metavar="COL", help="CSV: the time column (default: detected)")
-    cmd.add_argument(
-        "--time-unit",
-        choices=TIME_UNITS,
-        default=None,
-        help="CSV: the time column's unit (default: from its name, else from its step)",
-    )
-    cmd.add_argument("--setpoint", metavar="COL", help="CSV: the setpoint column")
-    cmd.add_argument("--measurement", metavar="COL", help="CSV: the measurement column")
-    cmd.add_argument(
-        "--command", dest="command_column", metavar="COL", help="CSV: the controller output column"
-    )
+    _csv_options(cmd, "")
     cmd.add_argument(
         "--plot",
         type=image_file,
@@ -414,6 +424,20 @@ def add_log_options(tune: argparse.ArgumentParser) -> None:
         help="--log only: the controller's gains during the log (default: the log's parameters "
         "or configuration)",
     )
+    _csv_options(tune, "--log only: ")
+
+
+#: ``tune``'s options that apply to --log only: dest -> flag
+_LOG_OPTIONS = {
+    "log_axis": "--axis",
+    "gains": "--gains",
+    "time": "--time",
+    "time_unit": "--time-unit",
+    "setpoint": "--setpoint",
+    "measurement": "--measurement",
+    "command_column": "--command",
+}
+_LOG_DESTS = ("log", *_LOG_OPTIONS)
 
 
 def uses_log(args: argparse.Namespace) -> bool:
@@ -424,9 +448,7 @@ def uses_log(args: argparse.Namespace) -> bool:
     args : argparse.Namespace
         ``tune``'s parsed arguments.
     """
-    return args.plant is None or any(
-        getattr(args, k, None) is not None for k in ("log", "log_axis", "gains")
-    )
+    return args.plant is None or any(getattr(args, k, None) is not None for k in _LOG_DESTS)
 
 
 def tune_log_command(args: argparse.Namespace) -> int:
@@ -446,7 +468,7 @@ def tune_log_command(args: argparse.Namespace) -> int:
     if args.log is None:
         if args.plant is None:
             raise UsageError("name a plant, or a flight log with --log LOG")
-        given = "--axis" if args.log_axis is not None else "--gains"
+        given = next(f for d, f in _LOG_OPTIONS.items() if getattr(args, d, None) is not None)
         raise UsageError(f"{given} applies to --log only, not to a plant ({args.plant})")
     if args.plant is not None:
         raise UsageError(f"name a plant ({args.plant}) or --log, not both")
@@ -488,9 +510,15 @@ def run_tune_log(args: argparse.Namespace) -> int:
 
     table = _read(args)
     axis = getattr(args, "log_axis", None)
+    names = loop_names(table)
     if axis is None:
-        names = loop_names(table)
         axis = "roll" if "roll" in names or len(names) != 1 else names[0]
+    if axis not in names:
+        raise UsageError(
+            f"{table.source} has no loop {axis!r}; it has {', '.join(names)}"
+            if names
+            else _no_loop(table)
+        )
     loop = loop_signals(table, axis)
     print(
         f"tuning the {axis} loop of {table.source} ({loop.sources['setpoint']} against "

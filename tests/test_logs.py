@@ -459,3 +459,25 @@ def test_telemetrys_own_files_read_back_with_gains_and_limits(tmp_path: Path, su
     speed = report["axes"]["speed"]
     assert speed["excited"] is True, speed["reason"]
     assert 0.0 <= speed["report"]["saturation_share"] < 0.5  # the limits came from the config
+
+
+def test_bad_arguments_are_refused_by_name(tmp_path: Path) -> None:
+    from robustpid.logs import analyze_log
+
+    for bad in (3, None, ""):
+        with pytest.raises(TypeError, match="path must be"):
+            read_log(bad)  # type: ignore[arg-type]
+    path = _their_csv(tmp_path / "log.csv", "s")
+    with pytest.raises(TypeError, match="setpoint must be a column"):
+        read_log(path, setpoint=1, measurement="gyro")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="time_unit"):
+        read_log(path, time_unit="min")
+    table = read_log(path, setpoint="rate_sp", measurement="gyro")
+    with pytest.raises(TypeError, match="axes must be a sequence"):
+        analyze_log(table, "loop")
+    with pytest.raises(TypeError, match="axis"):
+        loop_signals(table, 3)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="rate_hz"):
+        loop_signals(table, "loop", rate_hz=-1.0)
+    with pytest.raises(ValueError, match="name both"):
+        loop_signals(table, "x", setpoint="rate_sp")

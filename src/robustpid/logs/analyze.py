@@ -214,7 +214,11 @@ def analyze_log(
     ------
     ValueError
         For a log with no loop to analyse and none named.
+    TypeError
+        For ``axes`` that is a single string rather than a sequence of loop names.
     """
+    if isinstance(axes, str):
+        raise TypeError(f"axes must be a sequence of loop names (e.g. [{axes!r}]), or None")
     if axes is None:
         names = loop_names(table)
         axes = [a for a in names if a in RATE_AXES] or [a for a in names if a not in ATTITUDE_AXES]

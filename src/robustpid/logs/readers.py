@@ -56,6 +56,12 @@ def _one_line(exc: BaseException) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
+def _path(path: object) -> Path:
+    if not isinstance(path, (str, os.PathLike)) or not str(path):
+        raise TypeError(f"path must be a file's path (str or os.PathLike), got {path!r}")
+    return Path(path)
+
+
 def detect_format(path: str | os.PathLike[str]) -> str:
     """The format of ``path`` from its content: ``"ulog"``, ``"mcap"``, ``"rosbag2"``, ``"csv"``.
 
@@ -76,8 +82,10 @@ def detect_format(path: str | os.PathLike[str]) -> str:
     ------
     LogError
         For a path that does not exist, an empty file or a format none of the readers knows.
+    TypeError
+        For a path that is not a ``str`` or ``os.PathLike``.
     """
-    p = Path(path)
+    p = _path(path)
     if p.is_dir():
         if (p / "metadata.yaml").is_file():
             return "rosbag2"
@@ -155,7 +163,19 @@ def read_log(
         file, an unknown format, a truncated or damaged file, a column that is not there.
     ValueError
         For a bad ``fmt`` or ``time_unit``, or CSV options given for another format.
+    TypeError
+        For a path that is not a ``str`` or ``os.PathLike``, or a column name that is not a
+        ``str``.
     """
+    p = _path(path)
+    for key, col in (
+        ("time", time),
+        ("setpoint", setpoint),
+        ("measurement", measurement),
+        ("command", command),
+    ):
+        if col is not None and not isinstance(col, str):
+            raise TypeError(f"{key} must be a column's name (str) or None, got {col!r}")
     if fmt is None:
         fmt = detect_format(path)
     elif fmt not in FORMATS:
@@ -165,8 +185,7 @@ def read_log(
     columns = {"time": time, "setpoint": setpoint, "measurement": measurement, "command": command}
     given = [k for k, v in columns.items() if v is not None] + (["time_unit"] if time_unit else [])
     if fmt != "csv" and given:
-        raise ValueError(f"{', '.join(given)}: CSV options, but {Path(path).name} is {fmt}")
-    p = Path(path)
+        raise ValueError(f"{', '.join(given)}: CSV options, but {p.name} is {fmt}")
     if not p.exists():
         raise LogError(f"{p}: no such file")
     if fmt == "csv":

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -173,6 +174,27 @@ def test_a_bench_log_whose_vehicle_sits_still_is_refused(flight: dict[str, np.nd
                             gains={"kp": 0.0024, "ki": 0.012})  # fmt: skip
     assert refused.refused is not None and "coherence" in refused.refused
     assert refused.proposed is None
+
+
+def test_a_setpoint_that_follows_the_measurement_is_refused(flight: dict[str, np.ndarray]) -> None:
+    # a vehicle turned by hand on the bench: its attitude loop answers the motion with rate
+    # setpoints 20 ms later; setpoint and measurement are coherent, but the wrong way round
+    from scipy import signal
+
+    rng = np.random.default_rng(10)
+    n = flight["t_s"].size
+    b, a = signal.butter(2, 3.0, fs=1.0 / DT)
+    moved = signal.lfilter(b, a, rng.standard_normal(n)) * 20.0  # [rad/s]
+    lag = round(0.02 / DT)
+    answer = -0.8 * np.concatenate((np.zeros(lag), moved[:-lag]))
+    est = estimate_step_response(flight["t_s"], answer, moved + 0.002 * rng.standard_normal(n))
+    assert est.evidence["coherence"] > 0.9
+    assert not est.excited
+    assert est.reason is not None and "leads the setpoint" in est.reason
+    assert est.evidence["acausal_share"] > 0.5
+    # the simulated flight's own response is causal
+    ok = estimate_step_response(flight["t_s"], flight["setpoint"], flight["measurement"])
+    assert ok.evidence["acausal_share"] < 0.15
 
 
 def test_too_short_a_log_is_refused(flight: dict[str, np.ndarray]) -> None:
@@ -338,3 +360,93 @@ def test_a_multi_step_test_is_identified_by_output_error() -> None:
     assert fit.delay == pytest.approx(BUMP.delay, rel=0.1)
     with pytest.raises(ValueError, match="model"):
         identify_from_log(np.arange(n) * dt, u, y, model="second_order")
+
+
+# -- through files: recorded by the telemetry writer, read back by robustpid.logs --------------
+
+
+def _recorded_flight(path: Path) -> dict[str, np.ndarray]:
+    """The flight of :func:`flight` again, recorded tick by tick to ``path`` (MCAP or CSV)."""
+    from robustpid.telemetry import Recorder
+
+    rec = Recorder(path, config={"rig": "quadrotor roll rate"}, capacity=100_000)
+    channels: dict[str, Any] = {}
+
+    def tick(rate: RateControl, k: int, measured: float, sp: float) -> None:
+        if "roll_rate" not in channels:
+            channels["roll_rate"] = rec.loop("roll_rate", rate.pids[0])
+        channels["roll_rate"].record(k * DT, sp, measured, DT)
+
+    with rec:
+        log = _fly(_sticks(FLIGHT_S, seed=1), noise=GYRO_NOISE, seed=2, tick=tick)
+    assert rec.dropped == 0 and rec.written == log["t_s"].size
+    return log
+
+
+@pytest.mark.parametrize("suffix", [".mcap", ".csv"])
+def test_a_recorded_flight_read_back_gives_the_same_answer(
+    tmp_path: Path, suffix: str, flight: dict[str, np.ndarray], truth: np.ndarray
+) -> None:
+    from robustpid.logs import loop_signals, read_log
+
+    path = tmp_path / f"flight{suffix}"
+    log = _recorded_flight(path)
+    np.testing.assert_array_equal(log["measurement"], flight["measurement"])  # the same flight
+    table = read_log(path)
+    assert table.format == suffix[1:]
+    loop = loop_signals(table, "roll_rate")
+    assert loop.command is not None
+    est = estimate_step_response(loop.t_s, loop.setpoint, loop.measurement)
+    assert est.excited, est.reason
+    assert _rms_against(truth, est.y) < 0.05
+    mem = estimate_step_response(flight["t_s"], flight["setpoint"], flight["measurement"])
+    assert float(np.max(np.abs(est.y - mem.y))) < 0.01
+    # the gains come from the file's configuration; the plant from its command
+    result = tune_from_log(loop, model="integrator_lag")
+    assert result.refused is None, result.refused
+    assert result.current is not None
+    assert result.current.kp == pytest.approx(RateControl().pids[0].tunings[0])
+    assert result.model is not None
+    assert result.model.gain == pytest.approx(1.0 / PARAMS.ixx, rel=0.1)
+
+
+def test_a_csv_from_another_tool_gives_the_same_answer(
+    tmp_path: Path, flight: dict[str, np.ndarray], truth: np.ndarray
+) -> None:
+    # time in microseconds since boot, named columns, other columns beside them
+    from robustpid.logs import loop_signals, read_log
+
+    path = tmp_path / "other.csv"
+    t_us = np.round(1_000_000 * (12.5 + flight["t_s"])).astype(np.int64)
+    with path.open("w") as f:
+        f.write("timestamp_us,roll_rate_sp,gyro_x,battery_v\n")
+        for row in zip(t_us, flight["setpoint"], flight["measurement"], strict=True):
+            f.write(f"{row[0]},{row[1]:.9g},{row[2]:.9g},11.1\n")
+    table = read_log(path, time="timestamp_us", setpoint="roll_rate_sp", measurement="gyro_x")
+    loop = loop_signals(table, "loop")
+    assert loop.t_s[1] - loop.t_s[0] == pytest.approx(DT)
+    est = estimate_step_response(loop.t_s, loop.setpoint, loop.measurement)
+    assert est.excited and _rms_against(truth, est.y) < 0.05
+    mem = estimate_step_response(flight["t_s"], flight["setpoint"], flight["measurement"])
+    assert float(np.max(np.abs(est.y - mem.y))) < 0.01
+
+
+# -- the real PX4 logs of ../shared: neither holds a step response ------------------------------
+
+ULOG_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "ulog"
+
+
+@pytest.mark.skipif(not ULOG_DIR.is_dir(), reason="../shared (the real PX4 logs) is absent")
+@pytest.mark.parametrize("name", ["sample.ulg", "sample_px4_events.ulg"])
+def test_the_real_logs_are_refused_with_a_reason(name: str) -> None:
+    from robustpid.logs import loop_signals, read_log
+
+    table = read_log(ULOG_DIR / name)
+    for axis in ("roll", "pitch", "yaw"):
+        loop = loop_signals(table, axis)
+        est = estimate_step_response(loop.t_s, loop.setpoint, loop.measurement)
+        result = tune_from_log(loop)
+        assert loop.flying is False or not est.excited, (name, axis, est.evidence)
+        assert result.refused is not None and result.proposed is None, (name, axis)
+        if name == "sample.ulg":  # the bench: never armed
+            assert loop.flying is False and "fly" in result.refused

@@ -36,7 +36,11 @@ still. The estimate is ``excited=False``, with a one-sentence reason with the fi
 - the setpoint's standard deviation is less than :data:`MIN_SNR` times the measurement noise,
 - the coherence between setpoint and measurement, averaged over the loop's band (from
   ``1 / window_s`` to the estimated closed-loop bandwidth, weighted by the setpoint's power), is
-  below :data:`MIN_COHERENCE`: the measurement does not follow the setpoint.
+  below :data:`MIN_COHERENCE`: the measurement does not follow the setpoint,
+- more than :data:`MAX_ACAUSAL` of the deconvolved response's energy lies at negative lags
+  (within the horizon): the measurement leads the setpoint, so the setpoint follows the
+  measurement (a vehicle moved by hand on the bench, whose attitude loop answers with rate
+  setpoints) and no response of the loop to its setpoint can be read.
 
 Its figures (rise time, overshoot, settling time) are then ``None``. An excited estimate may
 still carry a caveat in ``reason`` (the setpoint's band narrower than the loop's).
@@ -66,6 +70,7 @@ from robustpid import _validate
 from robustpid.analysis.response import _array, step_metrics, tracking_error
 
 __all__ = [
+    "MAX_ACAUSAL",
     "MIN_COHERENCE",
     "MIN_SNR",
     "MIN_WINDOWS",
@@ -84,6 +89,9 @@ MIN_WINDOWS = 3
 MIN_SNR = 3.0
 #: the least setpoint-to-measurement coherence (averaged over the loop's band) to be confident
 MIN_COHERENCE = 0.5
+#: the largest share of the deconvolved response's energy at negative lags (the measurement
+#: ahead of the setpoint) for a confident estimate
+MAX_ACAUSAL = 0.25
 #: settling band of the estimate's settling time, a fraction of the unit step
 SETTLING_BAND = 0.05
 #: default response length [s] (a rate loop's: PX4 Flight Review and PIDtoolbox use 0.5 s)
@@ -121,7 +129,8 @@ class StepEstimate:
         for a noise-free measurement), ``setpoint_bandwidth_hz`` (the highest frequency where
         the setpoint's power is above the measurement noise's), ``loop_bandwidth_hz`` (of the
         estimate, 0.35 / rise time), ``coherence`` (in the loop's band), ``band_low_hz``,
-        ``band_high_hz``, ``windows_total``, ``windows_excited``, ``window_s``, ``horizon_s``,
+        ``band_high_hz``, ``acausal_share`` (of the response's energy at negative lags),
+        ``windows_total``, ``windows_excited``, ``window_s``, ``horizon_s``,
         ``dt_s``, ``duration_s``, ``resampled`` (1.0 if the times were not uniform).
     rise_time_s, overshoot_pct, settling_time_s : float or None
         The estimate's figures; ``None`` when not excited or when the figure does not exist
@@ -323,7 +332,9 @@ def estimate_step_response(
     starts = range(0, n - n_win + 1, hop)
     noise_power = noise**2 * float(np.sum(taper**2))
     threshold = MIN_SNR * noise
-    steps, weights = [], []
+    steps: list[np.ndarray] = []
+    weights: list[float] = []
+    ahead: list[np.ndarray] = []
     for k in starts:
         xw, yw = x[k : k + n_win], y[k : k + n_win]
         std = float(np.std(xw))
@@ -333,9 +344,12 @@ def estimate_step_response(
         yf = np.fft.rfft((yw - np.mean(yw)) * taper)
         px = np.abs(xf) ** 2
         lam = noise_power + _FLOOR * float(np.mean(px))
-        h = np.fft.irfft(np.conj(xf) * yf / (px + lam), n_win)[:n_h]
+        full = np.fft.irfft(np.conj(xf) * yf / (px + lam), n_win)
+        h = full[:n_h]
         steps.append(np.cumsum(h))
         weights.append(std)
+        # the response at negative lags (the measurement ahead of the setpoint), same length
+        ahead.append(full[n_win - n_h + 1 :])
     total = len(starts)
     evidence.update(windows_total=float(total), windows_excited=float(len(steps)))
 
@@ -348,6 +362,12 @@ def estimate_step_response(
 
     if steps:
         w = np.asarray(weights)
+        # the windows' mean impulse response on both sides of 0 (the noise averages out)
+        neg = np.sum(w[:, None] * np.asarray(ahead), axis=0) / float(np.sum(w))
+        pos = np.diff(np.sum(w[:, None] * np.asarray(steps), axis=0) / float(np.sum(w)),
+                      prepend=0.0)  # fmt: skip
+        e_neg, e_pos = float(np.sum(neg**2)), float(np.sum(pos**2))
+        evidence["acausal_share"] = e_neg / (e_neg + e_pos) if e_neg + e_pos > 0 else 0.0
         stack = np.asarray(steps)
         mean = np.sum(w[:, None] * stack, axis=0) / float(np.sum(w))
         spread = np.sqrt(np.sum(w[:, None] * (stack - mean) ** 2, axis=0) / float(np.sum(w)))
@@ -386,6 +406,13 @@ def estimate_step_response(
             f"the measurement does not follow the setpoint: their coherence is {coherence:.2f} "
             f"in {lo:.3g}-{hi:.3g} Hz (needs {MIN_COHERENCE:g}; setpoint std {sp_std:.3g}, "
             f"measurement noise {noise:.3g})"
+        )
+    elif evidence.get("acausal_share", 0.0) > MAX_ACAUSAL:
+        reason = (
+            f"the measurement leads the setpoint: {100 * evidence['acausal_share']:.0f} % of the "
+            f"estimated response lies at negative lags (at most {100 * MAX_ACAUSAL:.0f} % "
+            "allowed): the setpoint follows the measurement (a hand-moved vehicle, an outer "
+            "loop), it does not drive it"
         )
     if reason is not None:
         return StepEstimate(t_out, mean, spread, len(steps), False, reason, evidence)

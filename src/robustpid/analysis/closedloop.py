@@ -7,8 +7,8 @@ noise in the derivative path.
 loop is linear about its operating point, ``y = h * x + n`` with ``h`` the impulse response of
 the closed loop from setpoint to measurement and ``n`` what the setpoint does not explain
 (sensor noise, disturbances). :func:`estimate_step_response` cuts the log into overlapping
-windows (half a window apart), removes each window's mean, tapers both signals with a Hann
-window ``w`` and estimates ``h`` in each by regularised (Wiener) deconvolution::
+windows (half a window apart), removes each window's linear trend, tapers both signals with a
+Hann window ``w`` and estimates ``h`` in each by regularised (Wiener) deconvolution::
 
     H(f) = conj(X(f)) Y(f) / (|X(f)|^2 + lambda)
 
@@ -16,20 +16,26 @@ with ``X``, ``Y`` the FFTs of the tapered signals and ``lambda = sigma^2 sum(w^2
 mean(|X|^2)``: the power the measurement noise (``sigma``, estimated from the measurement's
 second differences) puts in each FFT bin, plus a floor that keeps the ratio bounded where the
 setpoint has no power. Where the setpoint excites, ``H`` is the ratio ``Y / X``; where it does
-not, ``H`` falls towards 0 instead of amplifying noise. The inverse FFT gives ``h``, its
-cumulative sum the response to a unit step, which is kept up to ``horizon_s``. The windows'
-responses are averaged, each weighted by its setpoint's standard deviation (a window whose
-setpoint hardly moves says little); the spread is their weighted standard deviation. Windows
-whose setpoint moves less than three times the measurement noise are left out.
+not, ``H`` falls towards 0 instead of amplifying noise. The inverse FFT gives ``h``. A causal
+loop has no response at negative lags: what ``h`` holds there (over one horizon) is the
+estimate's error at the window's lowest frequencies, which the taper causes and which is as
+large at the positive lags beside them, so its mean is taken off ``h`` (without this a
+first-order loop's estimate drifts upwards like a ramp and shows a 7 % overshoot it does not
+have). The cumulative sum of ``h`` is the response to a unit step, kept up to ``horizon_s``.
+The windows' responses are averaged, each weighted by its setpoint's standard deviation (a
+window whose setpoint hardly moves says little); the spread is their weighted standard
+deviation. Windows whose setpoint moves less than three times the measurement noise are left
+out.
 
 A window must be several times longer than the response: the taper makes ``w y`` differ from
 ``h * (w x)`` by about the response's length over the window's. The default is eight horizons
-(4 s for the 0.5 s of a rate loop); on a simulated quadrotor rate loop four horizons leave a
-2.4 % RMS error against the true step response, eight 2.0 %.
+(4 s for the 0.5 s of a rate loop); on a simulated quadrotor rate loop (30 s of random
+sticks) four horizons leave a 3.4 % RMS error against the true step response, eight 2.5 %.
 
 **Refusing without cause.** A log does not always hold a step response: a hover whose rate
 setpoint moves by 0.004 rad/s, a bench log whose sticks move the setpoint while the vehicle sits
-still. The estimate is ``excited=False``, with a one-sentence reason with the figures, when
+still, or is moved by hand while its attitude loop answers. The estimate is ``excited=False``,
+with a one-sentence reason with the figures, when
 
 - fewer than :data:`MIN_WINDOWS` windows have a setpoint that moves (too short a log, or too
   still a setpoint),
@@ -340,12 +346,15 @@ def estimate_step_response(
         std = float(np.std(xw))
         if std <= threshold or std == 0.0:
             continue
-        xf = np.fft.rfft((xw - np.mean(xw)) * taper)
-        yf = np.fft.rfft((yw - np.mean(yw)) * taper)
+        xf = np.fft.rfft(signal.detrend(xw) * taper)
+        yf = np.fft.rfft(signal.detrend(yw) * taper)
         px = np.abs(xf) ** 2
         lam = noise_power + _FLOOR * float(np.mean(px))
         full = np.fft.irfft(np.conj(xf) * yf / (px + lam), n_win)
-        h = full[:n_h]
+        # a causal loop has no response at negative lags: what the estimate holds there over
+        # a horizon is its error at the window's lowest frequencies, as large at the positive
+        # lags next to them; taken off (else the step response drifts as a ramp)
+        h = full[:n_h] - np.mean(full[n_win - n_h + 1 :])
         steps.append(np.cumsum(h))
         weights.append(std)
         # the response at negative lags (the measurement ahead of the setpoint), same length

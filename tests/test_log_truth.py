@@ -121,6 +121,7 @@ def test_the_estimated_step_response_matches_the_true_one(
     assert est.y.size == round(0.5 / DT) + 1 and est.t_s[-1] == pytest.approx(0.5)
     rms = _rms_against(truth, est.y)
     assert rms < 0.05, f"RMS {rms:.4f} of a unit step"
+    assert rms == pytest.approx(0.026, abs=0.003)  # the figure of the guide and the README
     # the figures agree with the true response's (the same definition, the same band)
     true = step_metrics(est.t_s, truth[: est.y.size], step=1.0, settling_band=0.05)
     assert est.rise_time_s == pytest.approx(true.rise_time, rel=0.15)
@@ -287,6 +288,11 @@ def test_the_rate_loops_plant_is_identified_and_gains_proposed(
     assert cur is not None and prop is not None and result.proposed is not None
     assert cur.stable and prop.stable and prop.ms < 1.6
     assert result.proposed.rule == "amigo_pid"
+    # the figures of the guide and the README (K 3.9 % and T 10 % below the vehicle's)
+    assert m.gain == pytest.approx(5.799e4, rel=0.01)
+    assert m.time_constant == pytest.approx(0.0270, rel=0.02)
+    assert result.proposed.kp == pytest.approx(2.773e-4, rel=0.02)
+    assert cur.ms == pytest.approx(1.21, abs=0.02) and prop.ms == pytest.approx(1.11, abs=0.02)
     text = result.format()
     assert "integrator_lag" in text and "-- proposed --" in text and "-- current --" in text
     assert result.to_dict()["model"]["kind"] == "integrator_lag"
@@ -330,6 +336,10 @@ def test_a_bump_test_is_identified_from_its_log() -> None:
     assert fit.gain == pytest.approx(BUMP.gain, rel=0.1)
     assert fit.time_constant == pytest.approx(BUMP.time_constant, rel=0.1)
     assert fit.delay == pytest.approx(BUMP.delay, rel=0.1)
+    # the figures of the guide and the README: K, T, L within 0.01 %, 0.5 %, 0.2 %
+    assert (fit.gain, fit.time_constant, fit.delay) == pytest.approx(
+        (2.000, 3.015, 0.499), abs=0.002
+    )
     # tuned from it: AMIGO on the fitted model is AMIGO on the true one, within the fit
     result = tune_from_log((data.t, np.zeros(data.t.size), data.y, data.u), rule="amigo_pi")
     assert result.refused is None and result.proposed is not None and result.model is not None

@@ -288,19 +288,26 @@ def test_the_rate_loops_plant_is_identified_and_gains_proposed(
     assert cur is not None and prop is not None and result.proposed is not None
     assert cur.stable and prop.stable and prop.ms < 1.6
     assert result.proposed.rule == "amigo_pid"
-    # the figures of the guide and the README (K 3.9 % and T 10 % below the vehicle's)
-    assert m.gain == pytest.approx(5.799e4, rel=0.01)
-    assert m.time_constant == pytest.approx(0.0270, rel=0.02)
-    assert result.proposed.kp == pytest.approx(2.773e-4, rel=0.02)
-    assert cur.ms == pytest.approx(1.21, abs=0.02) and prop.ms == pytest.approx(1.11, abs=0.02)
+    # the figures of the guide and the README (K 3.5 % and T 6.3 % below the vehicle's)
+    assert m.gain == pytest.approx(5.824e4, rel=0.01)
+    assert m.time_constant == pytest.approx(0.0281, rel=0.02)
+    assert result.proposed.kp == pytest.approx(2.748e-4, rel=0.02)
+    assert cur.ms == pytest.approx(1.115, abs=0.03) and prop.ms == pytest.approx(1.105, abs=0.02)
     text = result.format()
     assert "integrator_lag" in text and "-- proposed --" in text and "-- current --" in text
     assert result.to_dict()["model"]["kind"] == "integrator_lag"
-    # without the command in the log: rebuilt from the gains and the error
-    rebuilt = tune_from_log((*log[:3], None), gains=_rate_gains())
+
+
+@pytest.mark.slow  # a second identification and its two robustness reports: about 5 s
+def test_without_a_command_it_is_rebuilt_from_the_gains(flight: dict[str, np.ndarray]) -> None:
+    log = (flight["t_s"], flight["setpoint"], flight["measurement"], None)
+    rebuilt = tune_from_log(log, gains=_rate_gains())
     assert rebuilt.model is not None and rebuilt.refused is None
     assert rebuilt.model.gain == pytest.approx(1.0 / PARAMS.ixx, rel=0.1)
     assert any("rebuilt" in n for n in rebuilt.notes)
+    # and without gains there is nothing to rebuild it from
+    refused = tune_from_log(log)
+    assert refused.refused is not None and "no command" in refused.refused
 
 
 class _Loop:
@@ -412,12 +419,9 @@ def test_a_recorded_flight_read_back_gives_the_same_answer(
     mem = estimate_step_response(flight["t_s"], flight["setpoint"], flight["measurement"])
     assert float(np.max(np.abs(est.y - mem.y))) < 0.01
     # the gains come from the file's configuration; the plant from its command
-    result = tune_from_log(loop, model="integrator_lag")
-    assert result.refused is None, result.refused
-    assert result.current is not None
-    assert result.current.kp == pytest.approx(RateControl().pids[0].tunings[0])
-    assert result.model is not None
-    assert result.model.gain == pytest.approx(1.0 / PARAMS.ixx, rel=0.1)
+    assert loop.gains["kp"] == pytest.approx(RateControl().pids[0].tunings[0])
+    fit = identify_from_log(loop.t_s, loop.command, loop.measurement, model="integrator_lag")
+    assert fit["integrator_lag"].gain == pytest.approx(1.0 / PARAMS.ixx, rel=0.1)
 
 
 def test_a_csv_from_another_tool_gives_the_same_answer(

@@ -64,8 +64,8 @@ MODEL_KINDS = ("fopdt", "integrator_lag")
 #: the largest normalised RMS residual of a fit that :func:`tune_from_log` tunes on
 MAX_NRMSE = 0.5
 #: the fit's grids: lags and delays tried before refining
-_N_LAGS = 24
-_N_DELAYS = 16
+_N_LAGS = 16
+_N_DELAYS = 12
 #: an integrator's fit: the record in this many pieces, each with its own start and bias
 _SEGMENTS = 10
 
@@ -289,7 +289,7 @@ def _response(
     # of the lag's start (its unknown initial state): (z, f)
     a = math.exp(-dt / tc) if tc > 0 else 0.0
     v = _lag(_delayed(u, d), a)
-    free = a ** np.arange(u.size, dtype=float)
+    free = np.exp(np.arange(u.size) * (-dt / tc)) if tc > 0 else np.eye(1, u.size)[0]
     if kind == "fopdt":
         return v, free
     # integrate the lag's output (held over each sample): z[k] = dt sum_{j<k} v[j]
@@ -321,18 +321,24 @@ def _fit_oe(
 
     grid = np.array([[cost(tc, int(d)) for tc in lags] for d in delays])
     i, j = np.unravel_index(int(np.argmin(grid)), grid.shape)
-    # refine the delay between its grid neighbours, then the lag
+    # refine the lag and the delay in turn (they trade against each other): the lag between
+    # its grid neighbours, the delay sample by sample between its own
     lo_d = int(delays[max(i - 1, 0)])
     hi_d = int(delays[min(i + 1, delays.size - 1)])
     step = max(1, (hi_d - lo_d) // 40)
-    best_d = min(range(lo_d, hi_d + 1, step), key=lambda d: cost(float(lags[j]), d))
-    lo_t = math.log(lags[max(j - 1, 0)])
-    hi_t = math.log(lags[min(j + 1, lags.size - 1)])
-    res = minimize_scalar(
-        lambda lt: cost(math.exp(lt), best_d), bounds=(lo_t, hi_t), method="bounded",
-        options={"xatol": 1e-3},
-    )  # fmt: skip
-    tc = float(math.exp(res.x))
+    lo_t = math.log(lags[max(j - 2, 0)])
+    hi_t = math.log(lags[min(j + 2, lags.size - 1)])
+    best_d, tc = int(delays[i]), float(lags[j])
+    for _ in range(3):
+        res = minimize_scalar(
+            lambda lt, d=best_d: cost(math.exp(lt), d), bounds=(lo_t, hi_t), method="bounded",
+            options={"xatol": 1e-3},
+        )  # fmt: skip
+        tc = float(math.exp(res.x))
+        d_new = min(range(lo_d, hi_d + 1, step), key=lambda d: cost(tc, d))
+        if d_new == best_d:
+            break
+        best_d = d_new
     k, fit = _regress(kind, *_response(kind, u, tc, best_d, dt), y, dt)
     rms = float(np.sqrt(np.mean((y[: fit.size] - fit) ** 2)))
     return IdentifiedModel(kind, k, tc, best_d * dt, rms / sd if sd > 0 else math.inf, rms)

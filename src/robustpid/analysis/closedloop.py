@@ -37,9 +37,9 @@ setpoint moves by 0.004 rad/s, a bench log whose sticks move the setpoint while 
 still, or is moved by hand while its attitude loop answers. The estimate is ``excited=False``,
 with a one-sentence reason with the figures, when
 
-- fewer than :data:`MIN_WINDOWS` windows have a setpoint that moves (too short a log, or too
-  still a setpoint),
 - the setpoint's standard deviation is less than :data:`MIN_SNR` times the measurement noise,
+- fewer than :data:`MIN_WINDOWS` windows have a setpoint that moves (too short a log, or a
+  setpoint that moves in a moment of it only),
 - the coherence between setpoint and measurement, averaged over the loop's band (from
   ``1 / window_s`` to the estimated closed-loop bandwidth, weighted by the setpoint's power), is
   below :data:`MIN_COHERENCE`: the measurement does not follow the setpoint,
@@ -399,16 +399,16 @@ def estimate_step_response(
     evidence.update(coherence=coherence, band_low_hz=lo, band_high_hz=hi)
 
     reason: str | None = None
-    if len(steps) < MIN_WINDOWS:
+    if noise > 0 and sp_std < MIN_SNR * noise:
+        reason = (
+            f"the setpoint hardly moves: its std {sp_std:.3g} is {sp_std / noise:.2g} x the "
+            f"measurement noise {noise:.3g} (needs {MIN_SNR:g} x)"
+        )
+    elif len(steps) < MIN_WINDOWS:
         reason = (
             f"only {len(steps)} of {total} windows of {n_win * dt:.3g} s have a setpoint that "
             f"moves more than {MIN_SNR:g} x the measurement noise ({noise:.3g}; the setpoint's "
             f"std is {sp_std:.3g}): at least {MIN_WINDOWS} are needed"
-        )
-    elif noise > 0 and sp_std < MIN_SNR * noise:
-        reason = (
-            f"the setpoint hardly moves: its std {sp_std:.3g} is {sp_std / noise:.2g} x the "
-            f"measurement noise {noise:.3g} (needs {MIN_SNR:g} x)"
         )
     elif coherence < MIN_COHERENCE:
         reason = (

@@ -272,7 +272,7 @@ def _rate_gains() -> dict[str, float]:
 
 
 def test_the_rate_loops_plant_is_identified_and_gains_proposed(
-    flight: dict[str, np.ndarray],
+    flight: dict[str, np.ndarray], truth: np.ndarray
 ) -> None:
     log = (flight["t_s"], flight["setpoint"], flight["measurement"], flight["command"])
     result = tune_from_log(log, gains=_rate_gains())
@@ -291,8 +291,12 @@ def test_the_rate_loops_plant_is_identified_and_gains_proposed(
     # the figures of the guide and the README (K 3.5 % and T 6.3 % below the vehicle's)
     assert m.gain == pytest.approx(5.824e4, rel=0.01)
     assert m.time_constant == pytest.approx(0.0281, rel=0.02)
-    assert result.proposed.kp == pytest.approx(2.748e-4, rel=0.02)
-    assert cur.ms == pytest.approx(1.115, abs=0.03) and prop.ms == pytest.approx(1.105, abs=0.02)
+    assert result.proposed.kp == pytest.approx(2.700e-4, rel=0.02)
+    assert cur.ms == pytest.approx(1.161, abs=0.03) and prop.ms == pytest.approx(1.108, abs=0.02)
+    # the identified model under the current gains predicts the loop's true step response
+    true = step_metrics(np.arange(truth.size) * DT, truth, step=1.0)
+    assert cur.step["overshoot_pct"] == pytest.approx(true.overshoot_pct, abs=2.0)
+    assert cur.step["rise_time_s"] == pytest.approx(true.rise_time, rel=0.15)
     text = result.format()
     assert "integrator_lag" in text and "-- proposed --" in text and "-- current --" in text
     assert result.to_dict()["model"]["kind"] == "integrator_lag"

@@ -341,7 +341,10 @@ def _fit_oe(
         best_d = d_new
     k, fit = _regress(kind, *_response(kind, u, tc, best_d, dt), y, dt)
     rms = float(np.sqrt(np.mean((y[: fit.size] - fit) ** 2)))
-    return IdentifiedModel(kind, k, tc, best_d * dt, rms / sd if sd > 0 else math.inf, rms)
+    # the FOPDT's recursion is the exact zero-order-hold sampling of its lag; the integrator's
+    # sums the lag's output held over each sample, half a sample later than the exact hold
+    delay = best_d * dt + (0.5 * dt if kind == "integrator_lag" else 0.0)
+    return IdentifiedModel(kind, k, tc, delay, rms / sd if sd > 0 else math.inf, rms)
 
 
 def _one_step(u: np.ndarray) -> bool:

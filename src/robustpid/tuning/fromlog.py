@@ -19,7 +19,8 @@
    integrator with a lag is handed to the rules as an IPDT whose dead time includes the lag,
    the usual reduction, which makes the proposal cautious) and
 5. judges the current and the proposed gains on the identified model with
-   :func:`robustpid.tuning.robustness_report`.
+   :func:`robustpid.tuning.robustness_report` (a unit setpoint step, and a load step at the
+   plant's input of the size the log's command moves by: its standard deviation).
 
 **The fit.** On closed-loop data the command depends on the measurement noise, but only on its
 past: the model is simulated from the command (output error), never regressed on the
@@ -640,10 +641,14 @@ def tune_from_log(
     proposed = model_rule(rm, rule)
     plant = best.model
     dt = quality["dt_s"]
+    # a load step the size of the log's own command moves (1 unit may be far off its scale)
+    load = quality["command_std"]
+    notes.append(f"the reports' load step is the command's std in the log, {load:.4g}")
 
     def judge(gs: PIDGains) -> RobustnessReport | None:
         try:
-            return robustness_report(plant, gs, derivative_cutoff_hz=cutoff, sample_time=dt)
+            return robustness_report(plant, gs, derivative_cutoff_hz=cutoff, sample_time=dt,
+                                     load_size=load)  # fmt: skip
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             notes.append(f"no report for the {gs.rule} gains: {exc}")
             return None

@@ -22,10 +22,12 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from robustpid.analysis.closedloop import (
+        DerivativeNoise,
         LoopReport,
         StepEstimate,
         estimate_step_response,
         loop_report,
+        measurement_noise,
     )
     from robustpid.analysis.response import (
         DisturbanceMetrics,
@@ -50,10 +52,12 @@ if TYPE_CHECKING:
 
 # name -> submodule
 _EXPORTS = {
+    "DerivativeNoise": "closedloop",
     "LoopReport": "closedloop",
     "StepEstimate": "closedloop",
     "estimate_step_response": "closedloop",
     "loop_report": "closedloop",
+    "measurement_noise": "closedloop",
     "DisturbanceMetrics": "response",
     "IntegralErrors": "response",
     "StepMetrics": "response",
@@ -88,6 +92,7 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "HOLD_SLACK_S",
+    "DerivativeNoise",
     "DisturbanceMetrics",
     "IntegralErrors",
     "LoopReport",
@@ -100,6 +105,7 @@ __all__ = [
     "final_value",
     "integral_errors",
     "loop_report",
+    "measurement_noise",
     "oscillation_count",
     "overshoot",
     "overshoot_after_events",

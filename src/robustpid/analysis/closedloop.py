@@ -287,8 +287,8 @@ def estimate_step_response(
     window_s : float or None
         Window length [s], > 0; ``None``: eight horizons.
     horizon_s : float or None
-        Length of the estimated response [s], > 0 and shorter than the window; ``None``: a
-        quarter of ``window_s``, or 0.5 s (a rate loop's) when neither is given.
+        Length of the estimated response [s], > 0 and shorter than the window; ``None``: an
+        eighth of ``window_s``, or 0.5 s (a rate loop's) when neither is given.
 
     Returns
     -------
@@ -393,9 +393,8 @@ def estimate_step_response(
     hi = loop_bw if math.isfinite(loop_bw) else 0.5 / dt
     hi = max(min(hi, 0.5 / dt), 2.0 * lo)
     band = (fc >= lo) & (fc <= hi)
-    _, pband = signal.welch(x - np.mean(x), fs=1.0 / dt, nperseg=nper)
-    wsum = float(np.sum(pband[band]))
-    coherence = float(np.sum(coh[band] * pband[band]) / wsum) if wsum > 0 else 0.0
+    wsum = float(np.sum(pxx[band]))
+    coherence = float(np.sum(coh[band] * pxx[band]) / wsum) if wsum > 0 else 0.0
     evidence.update(coherence=coherence, band_low_hz=lo, band_high_hz=hi)
 
     reason: str | None = None

@@ -468,3 +468,18 @@ def test_the_real_logs_are_refused_with_a_reason(name: str) -> None:
         assert result.refused is not None and result.proposed is None, (name, axis)
         if name == "sample.ulg":  # the bench: never armed
             assert loop.flying is False and "fly" in result.refused
+
+
+def test_a_log_without_a_response_is_refused_as_standard_json() -> None:
+    import json
+
+    rng = np.random.default_rng(11)
+    t = np.arange(400) * 0.01
+    u = np.where(t >= 1.0, 1.0, 0.0)
+    flat = tune_from_log((t, np.zeros(t.size), np.zeros(t.size), u))
+    assert flat.refused is not None and "never moves" in flat.refused
+    noise = tune_from_log((t, np.zeros(t.size), rng.standard_normal(t.size), u))
+    assert noise.refused is not None and "no model explains" in noise.refused
+    assert noise.candidates and noise.proposed is None
+    for result in (flat, noise):
+        json.dumps(result.to_dict(), allow_nan=False)

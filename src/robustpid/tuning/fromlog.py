@@ -71,6 +71,10 @@ _N_DELAYS = 12
 _SEGMENTS = 10
 
 
+def _plain(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
 @dataclass(frozen=True)
 class IdentifiedModel:
     """A plant model fitted to a log (see :func:`identify_from_log`).
@@ -119,14 +123,14 @@ class IdentifiedModel:
         return IPDT(self.gain, self.delay + self.time_constant)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain values for JSON."""
+        """Plain values for JSON (a non-finite figure is ``None``)."""
         return {
             "kind": self.kind,
-            "gain": self.gain,
-            "time_constant_s": self.time_constant,
-            "delay_s": self.delay,
-            "nrmse": self.nrmse,
-            "rms_residual": self.rms_residual,
+            "gain": _plain(self.gain),
+            "time_constant_s": _plain(self.time_constant),
+            "delay_s": _plain(self.delay),
+            "nrmse": _plain(self.nrmse),
+            "rms_residual": _plain(self.rms_residual),
             "method": self.method,
         }
 
@@ -177,10 +181,7 @@ class LogTuning:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values for JSON (standard: non-finite figures are ``None``)."""
-
-        def plain(v: float) -> float | None:
-            return v if math.isfinite(v) else None
-
+        plain = _plain
         return {
             "refused": self.refused,
             "model": None if self.model is None else self.model.to_dict(),
@@ -618,7 +619,14 @@ def tune_from_log(
     if quality["command_std"] == 0.0:
         return LogTuning("the command never moves: nothing to identify", current=current,
                          quality=quality, notes=tuple(notes))  # fmt: skip
-    fits = identify_from_log(t, u, y, model=kind)
+    if float(np.std(y)) == 0.0:
+        return LogTuning("the measurement never moves: nothing to identify", current=current,
+                         quality=quality, notes=tuple(notes))  # fmt: skip
+    try:
+        fits = identify_from_log(t, u, y, model=kind)
+    except ValueError as exc:  # a bump test's fitter: no step, no response
+        return LogTuning(f"no model could be fitted: {exc}", current=current, quality=quality,
+                         notes=tuple(notes))  # fmt: skip
     best = next(iter(fits.values()))
     quality["nrmse"] = best.nrmse
     if not best.nrmse <= MAX_NRMSE:

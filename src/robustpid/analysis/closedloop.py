@@ -7,8 +7,8 @@ noise in the derivative path.
 loop is linear about its operating point, ``y = h * x + n`` with ``h`` the impulse response of
 the closed loop from setpoint to measurement and ``n`` what the setpoint does not explain
 (sensor noise, disturbances). :func:`estimate_step_response` cuts the log into overlapping
-windows (half a window apart), removes each window's mean, tapers both signals with a Hann
-window ``w`` and estimates ``h`` in each by regularised (Wiener) deconvolution::
+windows (half a window apart), removes each window's linear trend, tapers both signals with a
+Hann window ``w`` and estimates ``h`` in each by regularised (Wiener) deconvolution::
 
     H(f) = conj(X(f)) Y(f) / (|X(f)|^2 + lambda)
 
@@ -16,27 +16,37 @@ with ``X``, ``Y`` the FFTs of the tapered signals and ``lambda = sigma^2 sum(w^2
 mean(|X|^2)``: the power the measurement noise (``sigma``, estimated from the measurement's
 second differences) puts in each FFT bin, plus a floor that keeps the ratio bounded where the
 setpoint has no power. Where the setpoint excites, ``H`` is the ratio ``Y / X``; where it does
-not, ``H`` falls towards 0 instead of amplifying noise. The inverse FFT gives ``h``, its
-cumulative sum the response to a unit step, which is kept up to ``horizon_s``. The windows'
-responses are averaged, each weighted by its setpoint's standard deviation (a window whose
-setpoint hardly moves says little); the spread is their weighted standard deviation. Windows
-whose setpoint moves less than three times the measurement noise are left out.
+not, ``H`` falls towards 0 instead of amplifying noise. The inverse FFT gives ``h``. A causal
+loop has no response at negative lags: what ``h`` holds there (over one horizon) is the
+estimate's error at the window's lowest frequencies, which the taper causes and which is as
+large at the positive lags beside them, so its mean is taken off ``h`` (without this a
+first-order loop's estimate drifts upwards like a ramp and shows a 7 % overshoot it does not
+have). The cumulative sum of ``h`` is the response to a unit step, kept up to ``horizon_s``.
+The windows' responses are averaged, each weighted by its setpoint's standard deviation (a
+window whose setpoint hardly moves says little); the spread is their weighted standard
+deviation. Windows whose setpoint moves less than three times the measurement noise are left
+out.
 
 A window must be several times longer than the response: the taper makes ``w y`` differ from
 ``h * (w x)`` by about the response's length over the window's. The default is eight horizons
-(4 s for the 0.5 s of a rate loop); on a simulated quadrotor rate loop four horizons leave a
-2.4 % RMS error against the true step response, eight 2.0 %.
+(4 s for the 0.5 s of a rate loop); on a simulated quadrotor rate loop (30 s of random
+sticks) four horizons leave a 3.4 % RMS error against the true step response, eight 2.5 %.
 
 **Refusing without cause.** A log does not always hold a step response: a hover whose rate
 setpoint moves by 0.004 rad/s, a bench log whose sticks move the setpoint while the vehicle sits
-still. The estimate is ``excited=False``, with a one-sentence reason with the figures, when
+still, or is moved by hand while its attitude loop answers. The estimate is ``excited=False``,
+with a one-sentence reason with the figures, when
 
-- fewer than :data:`MIN_WINDOWS` windows have a setpoint that moves (too short a log, or too
-  still a setpoint),
 - the setpoint's standard deviation is less than :data:`MIN_SNR` times the measurement noise,
+- fewer than :data:`MIN_WINDOWS` windows have a setpoint that moves (too short a log, or a
+  setpoint that moves in a moment of it only),
 - the coherence between setpoint and measurement, averaged over the loop's band (from
   ``1 / window_s`` to the estimated closed-loop bandwidth, weighted by the setpoint's power), is
-  below :data:`MIN_COHERENCE`: the measurement does not follow the setpoint.
+  below :data:`MIN_COHERENCE`: the measurement does not follow the setpoint,
+- more than :data:`MAX_ACAUSAL` of the deconvolved response's energy lies at negative lags
+  (within the horizon): the measurement leads the setpoint, so the setpoint follows the
+  measurement (a vehicle moved by hand on the bench, whose attitude loop answers with rate
+  setpoints) and no response of the loop to its setpoint can be read.
 
 Its figures (rise time, overshoot, settling time) are then ``None``. An excited estimate may
 still carry a caveat in ``reason`` (the setpoint's band narrower than the loop's).
@@ -66,6 +76,7 @@ from robustpid import _validate
 from robustpid.analysis.response import _array, step_metrics, tracking_error
 
 __all__ = [
+    "MAX_ACAUSAL",
     "MIN_COHERENCE",
     "MIN_SNR",
     "MIN_WINDOWS",
@@ -84,6 +95,9 @@ MIN_WINDOWS = 3
 MIN_SNR = 3.0
 #: the least setpoint-to-measurement coherence (averaged over the loop's band) to be confident
 MIN_COHERENCE = 0.5
+#: the largest share of the deconvolved response's energy at negative lags (the measurement
+#: ahead of the setpoint) for a confident estimate
+MAX_ACAUSAL = 0.25
 #: settling band of the estimate's settling time, a fraction of the unit step
 SETTLING_BAND = 0.05
 #: default response length [s] (a rate loop's: PX4 Flight Review and PIDtoolbox use 0.5 s)
@@ -121,7 +135,8 @@ class StepEstimate:
         for a noise-free measurement), ``setpoint_bandwidth_hz`` (the highest frequency where
         the setpoint's power is above the measurement noise's), ``loop_bandwidth_hz`` (of the
         estimate, 0.35 / rise time), ``coherence`` (in the loop's band), ``band_low_hz``,
-        ``band_high_hz``, ``windows_total``, ``windows_excited``, ``window_s``, ``horizon_s``,
+        ``band_high_hz``, ``acausal_share`` (of the response's energy at negative lags),
+        ``windows_total``, ``windows_excited``, ``window_s``, ``horizon_s``,
         ``dt_s``, ``duration_s``, ``resampled`` (1.0 if the times were not uniform).
     rise_time_s, overshoot_pct, settling_time_s : float or None
         The estimate's figures; ``None`` when not excited or when the figure does not exist
@@ -272,8 +287,8 @@ def estimate_step_response(
     window_s : float or None
         Window length [s], > 0; ``None``: eight horizons.
     horizon_s : float or None
-        Length of the estimated response [s], > 0 and shorter than the window; ``None``: a
-        quarter of ``window_s``, or 0.5 s (a rate loop's) when neither is given.
+        Length of the estimated response [s], > 0 and shorter than the window; ``None``: an
+        eighth of ``window_s``, or 0.5 s (a rate loop's) when neither is given.
 
     Returns
     -------
@@ -323,19 +338,27 @@ def estimate_step_response(
     starts = range(0, n - n_win + 1, hop)
     noise_power = noise**2 * float(np.sum(taper**2))
     threshold = MIN_SNR * noise
-    steps, weights = [], []
+    steps: list[np.ndarray] = []
+    weights: list[float] = []
+    ahead: list[np.ndarray] = []
     for k in starts:
         xw, yw = x[k : k + n_win], y[k : k + n_win]
         std = float(np.std(xw))
         if std <= threshold or std == 0.0:
             continue
-        xf = np.fft.rfft((xw - np.mean(xw)) * taper)
-        yf = np.fft.rfft((yw - np.mean(yw)) * taper)
+        xf = np.fft.rfft(signal.detrend(xw) * taper)
+        yf = np.fft.rfft(signal.detrend(yw) * taper)
         px = np.abs(xf) ** 2
         lam = noise_power + _FLOOR * float(np.mean(px))
-        h = np.fft.irfft(np.conj(xf) * yf / (px + lam), n_win)[:n_h]
+        full = np.fft.irfft(np.conj(xf) * yf / (px + lam), n_win)
+        # a causal loop has no response at negative lags: what the estimate holds there over
+        # a horizon is its error at the window's lowest frequencies, as large at the positive
+        # lags next to them; taken off (else the step response drifts as a ramp)
+        h = full[:n_h] - np.mean(full[n_win - n_h + 1 :])
         steps.append(np.cumsum(h))
         weights.append(std)
+        # the response at negative lags (the measurement ahead of the setpoint), same length
+        ahead.append(full[n_win - n_h + 1 :])
     total = len(starts)
     evidence.update(windows_total=float(total), windows_excited=float(len(steps)))
 
@@ -348,6 +371,12 @@ def estimate_step_response(
 
     if steps:
         w = np.asarray(weights)
+        # the windows' mean impulse response on both sides of 0 (the noise averages out)
+        neg = np.sum(w[:, None] * np.asarray(ahead), axis=0) / float(np.sum(w))
+        pos = np.diff(np.sum(w[:, None] * np.asarray(steps), axis=0) / float(np.sum(w)),
+                      prepend=0.0)  # fmt: skip
+        e_neg, e_pos = float(np.sum(neg**2)), float(np.sum(pos**2))
+        evidence["acausal_share"] = e_neg / (e_neg + e_pos) if e_neg + e_pos > 0 else 0.0
         stack = np.asarray(steps)
         mean = np.sum(w[:, None] * stack, axis=0) / float(np.sum(w))
         spread = np.sqrt(np.sum(w[:, None] * (stack - mean) ** 2, axis=0) / float(np.sum(w)))
@@ -364,28 +393,34 @@ def estimate_step_response(
     hi = loop_bw if math.isfinite(loop_bw) else 0.5 / dt
     hi = max(min(hi, 0.5 / dt), 2.0 * lo)
     band = (fc >= lo) & (fc <= hi)
-    _, pband = signal.welch(x - np.mean(x), fs=1.0 / dt, nperseg=nper)
-    wsum = float(np.sum(pband[band]))
-    coherence = float(np.sum(coh[band] * pband[band]) / wsum) if wsum > 0 else 0.0
+    wsum = float(np.sum(pxx[band]))
+    coherence = float(np.sum(coh[band] * pxx[band]) / wsum) if wsum > 0 else 0.0
     evidence.update(coherence=coherence, band_low_hz=lo, band_high_hz=hi)
 
     reason: str | None = None
-    if len(steps) < MIN_WINDOWS:
+    if noise > 0 and sp_std < MIN_SNR * noise:
+        reason = (
+            f"the setpoint hardly moves: its std {sp_std:.3g} is {sp_std / noise:.2g} x the "
+            f"measurement noise {noise:.3g} (needs {MIN_SNR:g} x)"
+        )
+    elif len(steps) < MIN_WINDOWS:
         reason = (
             f"only {len(steps)} of {total} windows of {n_win * dt:.3g} s have a setpoint that "
             f"moves more than {MIN_SNR:g} x the measurement noise ({noise:.3g}; the setpoint's "
             f"std is {sp_std:.3g}): at least {MIN_WINDOWS} are needed"
-        )
-    elif noise > 0 and sp_std < MIN_SNR * noise:
-        reason = (
-            f"the setpoint hardly moves: its std {sp_std:.3g} is {sp_std / noise:.2g} x the "
-            f"measurement noise {noise:.3g} (needs {MIN_SNR:g} x)"
         )
     elif coherence < MIN_COHERENCE:
         reason = (
             f"the measurement does not follow the setpoint: their coherence is {coherence:.2f} "
             f"in {lo:.3g}-{hi:.3g} Hz (needs {MIN_COHERENCE:g}; setpoint std {sp_std:.3g}, "
             f"measurement noise {noise:.3g})"
+        )
+    elif evidence.get("acausal_share", 0.0) > MAX_ACAUSAL:
+        reason = (
+            f"the measurement leads the setpoint: {100 * evidence['acausal_share']:.0f} % of the "
+            f"estimated response lies at negative lags (at most {100 * MAX_ACAUSAL:.0f} % "
+            "allowed): the setpoint follows the measurement (a hand-moved vehicle, an outer "
+            "loop), it does not drive it"
         )
     if reason is not None:
         return StepEstimate(t_out, mean, spread, len(steps), False, reason, evidence)

@@ -19,7 +19,8 @@
    integrator with a lag is handed to the rules as an IPDT whose dead time includes the lag,
    the usual reduction, which makes the proposal cautious) and
 5. judges the current and the proposed gains on the identified model with
-   :func:`robustpid.tuning.robustness_report`.
+   :func:`robustpid.tuning.robustness_report` (a unit setpoint step, and a load step at the
+   plant's input of the size the log's command moves by: its standard deviation).
 
 **The fit.** On closed-loop data the command depends on the measurement noise, but only on its
 past: the model is simulated from the command (output error), never regressed on the
@@ -64,10 +65,14 @@ MODEL_KINDS = ("fopdt", "integrator_lag")
 #: the largest normalised RMS residual of a fit that :func:`tune_from_log` tunes on
 MAX_NRMSE = 0.5
 #: the fit's grids: lags and delays tried before refining
-_N_LAGS = 24
-_N_DELAYS = 16
+_N_LAGS = 16
+_N_DELAYS = 12
 #: an integrator's fit: the record in this many pieces, each with its own start and bias
 _SEGMENTS = 10
+
+
+def _plain(value: float) -> float | None:
+    return value if math.isfinite(value) else None
 
 
 @dataclass(frozen=True)
@@ -118,14 +123,14 @@ class IdentifiedModel:
         return IPDT(self.gain, self.delay + self.time_constant)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain values for JSON."""
+        """Plain values for JSON (a non-finite figure is ``None``)."""
         return {
             "kind": self.kind,
-            "gain": self.gain,
-            "time_constant_s": self.time_constant,
-            "delay_s": self.delay,
-            "nrmse": self.nrmse,
-            "rms_residual": self.rms_residual,
+            "gain": _plain(self.gain),
+            "time_constant_s": _plain(self.time_constant),
+            "delay_s": _plain(self.delay),
+            "nrmse": _plain(self.nrmse),
+            "rms_residual": _plain(self.rms_residual),
             "method": self.method,
         }
 
@@ -176,10 +181,7 @@ class LogTuning:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values for JSON (standard: non-finite figures are ``None``)."""
-
-        def plain(v: float) -> float | None:
-            return v if math.isfinite(v) else None
-
+        plain = _plain
         return {
             "refused": self.refused,
             "model": None if self.model is None else self.model.to_dict(),
@@ -289,7 +291,7 @@ def _response(
     # of the lag's start (its unknown initial state): (z, f)
     a = math.exp(-dt / tc) if tc > 0 else 0.0
     v = _lag(_delayed(u, d), a)
-    free = a ** np.arange(u.size, dtype=float)
+    free = np.exp(np.arange(u.size) * (-dt / tc)) if tc > 0 else np.eye(1, u.size)[0]
     if kind == "fopdt":
         return v, free
     # integrate the lag's output (held over each sample): z[k] = dt sum_{j<k} v[j]
@@ -321,21 +323,30 @@ def _fit_oe(
 
     grid = np.array([[cost(tc, int(d)) for tc in lags] for d in delays])
     i, j = np.unravel_index(int(np.argmin(grid)), grid.shape)
-    # refine the delay between its grid neighbours, then the lag
+    # refine the lag and the delay in turn (they trade against each other): the lag between
+    # its grid neighbours, the delay sample by sample between its own
     lo_d = int(delays[max(i - 1, 0)])
     hi_d = int(delays[min(i + 1, delays.size - 1)])
     step = max(1, (hi_d - lo_d) // 40)
-    best_d = min(range(lo_d, hi_d + 1, step), key=lambda d: cost(float(lags[j]), d))
-    lo_t = math.log(lags[max(j - 1, 0)])
-    hi_t = math.log(lags[min(j + 1, lags.size - 1)])
-    res = minimize_scalar(
-        lambda lt: cost(math.exp(lt), best_d), bounds=(lo_t, hi_t), method="bounded",
-        options={"xatol": 1e-3},
-    )  # fmt: skip
-    tc = float(math.exp(res.x))
+    lo_t = math.log(lags[max(j - 2, 0)])
+    hi_t = math.log(lags[min(j + 2, lags.size - 1)])
+    best_d, tc = int(delays[i]), float(lags[j])
+    for _ in range(3):
+        res = minimize_scalar(
+            lambda lt, d=best_d: cost(math.exp(lt), d), bounds=(lo_t, hi_t), method="bounded",
+            options={"xatol": 1e-3},
+        )  # fmt: skip
+        tc = float(math.exp(res.x))
+        d_new = min(range(lo_d, hi_d + 1, step), key=lambda d: cost(tc, d))
+        if d_new == best_d:
+            break
+        best_d = d_new
     k, fit = _regress(kind, *_response(kind, u, tc, best_d, dt), y, dt)
     rms = float(np.sqrt(np.mean((y[: fit.size] - fit) ** 2)))
-    return IdentifiedModel(kind, k, tc, best_d * dt, rms / sd if sd > 0 else math.inf, rms)
+    # the FOPDT's recursion is the exact zero-order-hold sampling of its lag; the integrator's
+    # sums the lag's output held over each sample, half a sample later than the exact hold
+    delay = best_d * dt + (0.5 * dt if kind == "integrator_lag" else 0.0)
+    return IdentifiedModel(kind, k, tc, delay, rms / sd if sd > 0 else math.inf, rms)
 
 
 def _one_step(u: np.ndarray) -> bool:
@@ -608,7 +619,14 @@ def tune_from_log(
     if quality["command_std"] == 0.0:
         return LogTuning("the command never moves: nothing to identify", current=current,
                          quality=quality, notes=tuple(notes))  # fmt: skip
-    fits = identify_from_log(t, u, y, model=kind)
+    if float(np.std(y)) == 0.0:
+        return LogTuning("the measurement never moves: nothing to identify", current=current,
+                         quality=quality, notes=tuple(notes))  # fmt: skip
+    try:
+        fits = identify_from_log(t, u, y, model=kind)
+    except ValueError as exc:  # a bump test's fitter: no step, no response
+        return LogTuning(f"no model could be fitted: {exc}", current=current, quality=quality,
+                         notes=tuple(notes))  # fmt: skip
     best = next(iter(fits.values()))
     quality["nrmse"] = best.nrmse
     if not best.nrmse <= MAX_NRMSE:
@@ -631,10 +649,14 @@ def tune_from_log(
     proposed = model_rule(rm, rule)
     plant = best.model
     dt = quality["dt_s"]
+    # a load step the size of the log's own command moves (1 unit may be far off its scale)
+    load = quality["command_std"]
+    notes.append(f"the reports' load step is the command's std in the log, {load:.4g}")
 
     def judge(gs: PIDGains) -> RobustnessReport | None:
         try:
-            return robustness_report(plant, gs, derivative_cutoff_hz=cutoff, sample_time=dt)
+            return robustness_report(plant, gs, derivative_cutoff_hz=cutoff, sample_time=dt,
+                                     load_size=load)  # fmt: skip
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             notes.append(f"no report for the {gs.rule} gains: {exc}")
             return None

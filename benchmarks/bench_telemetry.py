@@ -13,10 +13,14 @@ between them:
 - MCAP: the step, then ``LoopChannel.record`` of its PID, a ``Recorder`` writing an MCAP file
   from its thread meanwhile;
 - CSV: the same to a CSV file;
-- MCAP, by name: ``LoopRunner.record(name, pid, ...)``, the name looked up on every tick.
+- MCAP, runner.record: the runner built with ``recorder=`` and the step calling
+  ``LoopRunner.record(name, pid, ...)``, which adds the tick's time and dt and looks the loop up
+  by its name on every tick (the convenient way, two calls more).
 
 The table gives, per configuration, the median and the 99th percentile of the work per tick
-over all the rounds' ticks, and the overhead: the median's excess over the run without telemetry
+over all the rounds' ticks, the 99th percentile of the wake-up's lateness (the median over
+the rounds: the writer's thread holds the interpreter while it encodes a tick, and a tick that
+wakes then waits for it), and the overhead: the median's excess over the run without telemetry
 in the same round (the median over the rounds, with the spread min-max). Then, to separate the
 call from the writer thread's competition for the interpreter, the cost of one call in a tight
 loop (the best of 5 repeats, per call).
@@ -51,7 +55,7 @@ RATE_HZ = 1000.0
 TARGET_US = 5.0  # the issue's bound on the overhead per tick
 _TAU_S = 0.05  # the plant's time constant [s]
 
-CONFIGS = ("no telemetry", "MCAP", "CSV", "MCAP, by name")
+CONFIGS = ("no telemetry", "MCAP", "CSV", "MCAP, runner.record")
 
 
 def plant_loop() -> tuple[PID, Callable[[float], tuple[float, float]]]:
@@ -70,8 +74,10 @@ def plant_loop() -> tuple[PID, Callable[[float], tuple[float, float]]]:
     return pid, tick
 
 
-def run_one(config: str, seconds: float, folder: Path) -> tuple[list[float], dict[str, Any]]:
-    """The work per tick [s] of one run, and the recorder's figures."""
+def run_one(
+    config: str, seconds: float, folder: Path
+) -> tuple[list[float], list[float], dict[str, Any]]:
+    """The work and the lateness per tick [s] of one run, and the recorder's figures."""
     pid, tick = plant_loop()
     recorder: Recorder | None = None
     if config == "no telemetry":
@@ -86,7 +92,7 @@ def run_one(config: str, seconds: float, folder: Path) -> tuple[list[float], dic
         record = channel.record
         t = [0.0]
 
-        if config == "MCAP, by name":
+        if config == "MCAP, runner.record":
 
             def step(dt: float) -> None:
                 sp, m = tick(dt)
@@ -104,17 +110,18 @@ def run_one(config: str, seconds: float, folder: Path) -> tuple[list[float], dic
         step,
         profile=RealtimeProfile(),
         handle_signals=False,
-        recorder=recorder,
+        recorder=recorder if config == "MCAP, runner.record" else None,
     )
     stats = runner.run(seconds)
     work = list(runner.log.work_s())
+    late = list(runner.log.lateness_s())
     figures: dict[str, Any] = {"ticks": stats.ticks}
     if recorder is not None:
         recorder.close()
         figures.update(
             recorded=recorder.recorded, written=recorder.written, dropped=recorder.dropped
         )
-    return work, figures
+    return work, late, figures
 
 
 def call_cost_us(folder: Path, repeats: int = 5, number: int = 20_000) -> dict[str, float]:
@@ -146,6 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, help="write the figures as JSON")
     args = parser.parse_args(argv)
     work: dict[str, list[float]] = {c: [] for c in CONFIGS}
+    late: dict[str, list[float]] = {c: [] for c in CONFIGS}  # p99 of each run
     medians: dict[str, list[float]] = {c: [] for c in CONFIGS}
     figures: dict[str, list[dict[str, Any]]] = {c: [] for c in CONFIGS}
     with tempfile.TemporaryDirectory() as tmp:
@@ -153,8 +161,10 @@ def main(argv: list[str] | None = None) -> int:
         for r in range(args.rounds):
             order = CONFIGS[r % len(CONFIGS) :] + CONFIGS[: r % len(CONFIGS)]
             for config in order:
-                w, f = run_one(config, args.seconds, folder)
+                w, lt, f = run_one(config, args.seconds, folder)
                 work[config] += w
+                lt.sort()
+                late[config].append(lt[min(len(lt) - 1, int(0.99 * len(lt)))])
                 medians[config].append(statistics.median(w))
                 figures[config].append(f)
         tight = call_cost_us(folder)
@@ -164,8 +174,8 @@ def main(argv: list[str] | None = None) -> int:
         f"robustpid {robustpid.__version__}: telemetry at {RATE_HZ:g} Hz, "
         f"{args.rounds} rounds of {args.seconds:g} s per configuration (work per tick)\n"
     )
-    head = f"{'configuration':<16} {'median us':>10} {'p99 us':>8} {'overhead us':>12}"
-    print(f"{head} {'range':>14}")
+    head = f"{'configuration':<20} {'median us':>10} {'p99 us':>8} {'overhead us':>12}"
+    print(f"{head} {'range':>14} {'late p99 us':>12}")  # lateness: median of the runs' p99
     for config in CONFIGS:
         w = sorted(work[config])
         med = statistics.median(w) * 1e6
@@ -174,8 +184,9 @@ def main(argv: list[str] | None = None) -> int:
         o = statistics.median(over)
         spread = f"{min(over):.2f}..{max(over):.2f}"
         drops = sum(f.get("dropped", 0) for f in figures[config])
+        late99 = statistics.median(late[config]) * 1e6
         print(
-            f"{config:<16} {med:>10.2f} {p99:>8.2f} {o:>12.2f} {spread:>14}"
+            f"{config:<20} {med:>10.2f} {p99:>8.2f} {o:>12.2f} {spread:>14} {late99:>12.1f}"
             + (f"  (dropped {drops})" if config != "no telemetry" else "")
         )
         rows.append(
@@ -185,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
                 "p99_us": p99,
                 "overhead_us": o,
                 "overhead_range_us": [min(over), max(over)],
+                "lateness_p99_us": late99,
                 "dropped": drops,
                 "runs": figures[config],
             }

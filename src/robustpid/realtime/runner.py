@@ -447,6 +447,7 @@ class LoopRunner(_TimedLoop):
             )
         self._recorder = recorder
         self._tick_dt = 0.0  # with a recorder: the dt of the step or sub-step running
+        self._tick_t = 0.0  # ... and the time of its tick since the run's first [s]
         self._substeps = _substeps(substeps)
         if profile is None:
             profile = RealtimeProfile()
@@ -541,11 +542,6 @@ class LoopRunner(_TimedLoop):
         """The telemetry recorder given, or ``None``."""
         return self._recorder
 
-    def _tick_t(self) -> float:
-        # the running tick's wake-up since the run's first tick [s]
-        first = self._first_wake
-        return self._work_started - (self._work_started if first is None else first)
-
     def record(self, loop: str, pid: PID, setpoint: float, measurement: float) -> None:
         """From a step: record its PID's tick, with the tick's time and measured dt.
 
@@ -568,7 +564,7 @@ class LoopRunner(_TimedLoop):
         rec = self._recorder
         if rec is None:
             raise RuntimeError("record() needs LoopRunner(..., recorder=Recorder(...))")
-        rec.record(loop, self._tick_t(), pid, setpoint, measurement, self._tick_dt)
+        rec.record(loop, self._tick_t, pid, setpoint, measurement, self._tick_dt)
 
     def record_cascade(self, cascade: Cascade, prefix: str = "") -> None:
         """From a step: record the levels of ``cascade`` that ran on its last update.
@@ -590,13 +586,15 @@ class LoopRunner(_TimedLoop):
         rec = self._recorder
         if rec is None:
             raise RuntimeError("record_cascade() needs LoopRunner(..., recorder=Recorder(...))")
-        rec.record_cascade(self._tick_t(), cascade, self._tick_dt, prefix=prefix)
+        rec.record_cascade(self._tick_t, cascade, self._tick_dt, prefix=prefix)
 
     def _recording(self, step: Step, subs: list[_Due]) -> Step:
-        # the step and the sub-steps wrapped to keep the dt they are given, for record()
+        # the step and the sub-steps wrapped to keep, for record(), the dt they are given and
+        # the tick's wake-up since the run's first tick (both set before the steps run)
         def timed(fn: Step) -> Step:
             def call(dt: float) -> object:
                 self._tick_dt = dt
+                self._tick_t = self._work_started - (self._first_wake or 0.0)
                 return fn(dt)
 
             return call

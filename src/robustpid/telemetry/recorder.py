@@ -52,7 +52,7 @@ DEFAULT_CAPACITY = 16_384
 #: (plus the ticks still in the buffer).
 DEFAULT_FLUSH_S = 0.5
 _POLL_S = 0.02  # [s] the thread wakes this often to take the ticks out
-_BATCH = 64  # ticks written between two releases of the GIL (a few hundred microseconds)
+_BATCH = 1  # ticks written between two releases of the GIL: a tick's work at most (~10 us)
 
 
 def pid_settings(pid: PID) -> dict[str, Any]:
@@ -494,12 +494,13 @@ class Recorder:
         names = self._names
         write = self.writer.write
         while buf:
-            n = min(len(buf), _BATCH)
-            if self.error is not None:
+            if self.error is not None:  # nothing is written any more: empty the buffer
+                n = len(buf)
                 for _ in range(n):
                     take()
                 self._discarded += n
                 continue
+            n = min(len(buf), _BATCH)
             done = 0
             with self._io:
                 try:
@@ -511,7 +512,7 @@ class Recorder:
                 except Exception as exc:  # a full disk, a closed file: stop writing, count
                     self.error = exc
             self._written += done
-            time.sleep(0)  # let the control thread have the GIL between two batches
+            time.sleep(0)  # a control thread waiting for the GIL takes it here
 
     def _run(self) -> None:
         next_flush = time.monotonic() + self.flush_s

@@ -60,8 +60,8 @@ _MAX_NS = 2**64 - 1
 
 
 def _number(value: object) -> float | None:
-    # a float field's value, None when it is not a finite number (never raises)
-    if isinstance(value, float):
+    # a float field's value as a float, None when it is not a finite number (never raises)
+    if value.__class__ is float:
         return value if value - value == 0.0 else None
     try:
         v = float(value)  # type: ignore[arg-type]
@@ -87,13 +87,43 @@ def normalised(tick: Sequence[object]) -> tuple[Any, ...]:
         raise ValueError(
             f"a tick has {len(TICK_FIELDS)} values ({', '.join(TICK_FIELDS)}), got {len(tick)}"
         )
-    floats = [_number(v) for v in tick[:_N_FLOATS]]
-    sat, slew, fault, count = tick[_N_FLOATS:]
-    try:
-        n = int(count)  # type: ignore[call-overload]
-    except (TypeError, ValueError, OverflowError):
-        n = 0
-    return (*floats, bool(sat), bool(slew), "" if fault is None else str(fault), n)
+    number = _number
+    t, dt, sp, m, p, i, d, ff, u, sat, slew, fault, count = tick
+    if count.__class__ is not int:
+        try:
+            count = int(count)  # type: ignore[call-overload]
+        except (TypeError, ValueError, OverflowError):
+            count = 0
+    if fault.__class__ is not str:
+        fault = "" if fault is None else str(fault)
+    return (
+        *(number(t), number(dt), number(sp), number(m), number(p), number(i), number(d)),
+        *(number(ff), number(u), bool(sat), bool(slew), fault, count),
+    )
+
+
+# one tick's JSON message, the fields in their order (the values formatted by _tick_json)
+_JSON = (
+    "{"
+    + ",".join(f'"{name}":%d' if name == "fault_count" else f'"{name}":%s' for name in TICK_FIELDS)
+    + "}"
+)
+
+
+def _tick_json(tick: tuple[Any, ...]) -> bytes:
+    # a normalised tick as compact JSON (repr of a finite float is a JSON number)
+    cells = ["null" if v is None else repr(v) for v in tick[:_N_FLOATS]]
+    fault = tick[11]
+    return (
+        _JSON
+        % (
+            *cells,
+            "true" if tick[9] else "false",
+            "true" if tick[10] else "false",
+            json.dumps(fault) if fault else '""',
+            tick[12],
+        )
+    ).encode()
 
 
 class TelemetryWriter:
@@ -348,8 +378,9 @@ class McapWriter(TelemetryWriter):
         if t is not None and t >= 0.0:
             ns = min(max(round(t * 1e9), ns), _MAX_NS)
         entry[2] = ns
-        data = json.dumps(dict(zip(TICK_FIELDS, tick, strict=True)), separators=(",", ":")).encode()
-        self._mcap.add_message(entry[0], log_time=ns, data=data, publish_time=ns, sequence=entry[1])
+        self._mcap.add_message(
+            entry[0], log_time=ns, data=_tick_json(tick), publish_time=ns, sequence=entry[1]
+        )
         entry[1] += 1
 
     def _flush(self) -> None:

@@ -186,6 +186,43 @@ def test_non_finite_values_are_null_and_empty(tmp_path: Path) -> None:
     assert rows[0]["saturated"] == "1"
 
 
+def test_numpy_numbers_are_written_as_plain_numbers(tmp_path: Path) -> None:
+    np = pytest.importorskip("numpy")
+    tick = (np.float64(0.5), 0.001, np.float32(1.5), 2, 1.0, 0.0, 0.0, 0.0, 1.0)
+    flags = (np.bool_(True), False, "", np.int64(2))
+    with McapWriter(tmp_path / "n.mcap") as w:
+        w.write("x", (*tick, *flags))
+    with CsvWriter(tmp_path / "n.csv") as c:
+        c.write("x", (*tick, *flags))
+    ticks, _, _ = read_mcap(tmp_path / "n.mcap")
+    row = ticks["/robustpid/x"][0]
+    assert (row["t_s"], row["setpoint"], row["measurement"]) == (0.5, 1.5, 2.0)
+    assert row["saturated"] is True and row["fault_count"] == 2
+    _, rows = read_csv(tmp_path / "n.csv")
+    assert (rows[0]["t_s"], rows[0]["setpoint"], rows[0]["saturated"]) == ("0.5", "1.5", "1")
+
+
+def test_a_recorder_left_open_is_finished_at_exit(tmp_path: Path) -> None:
+    path = tmp_path / "open.mcap"
+    code = textwrap.dedent(
+        f"""
+        from robustpid import PID
+        from robustpid.telemetry import Recorder
+        rec = Recorder({str(path)!r})
+        pid = PID(1.0)
+        loop = rec.loop("x", pid)
+        for k in range(50):
+            pid.update(1.0, 0.0, 0.001)
+            loop.record(k * 0.001, 1.0, 0.0, 0.001)
+        """
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=60)
+    ticks, meta, _ = read_mcap(path)  # the seeking reader: the file has its summary
+    assert len(ticks["/robustpid/x"]) == 50
+    assert meta["robustpid.recorder"]["written"] == "50"
+
+
 def test_a_non_finite_time_keeps_the_previous_log_time(tmp_path: Path) -> None:
     base = (0.001, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, False, "", 0)
     with McapWriter(tmp_path / "a.mcap") as w:

@@ -21,12 +21,15 @@ Standard library only (the MCAP writer imports ``mcap`` when it is built).
 
 from __future__ import annotations
 
+import atexit
 import collections
+import contextlib
 import inspect
 import math
 import os
 import threading
 import time
+import weakref
 from collections.abc import Mapping
 from typing import Any
 
@@ -52,6 +55,9 @@ DEFAULT_CAPACITY = 16_384
 #: (plus the ticks still in the buffer).
 DEFAULT_FLUSH_S = 0.5
 _POLL_S = 0.02  # [s] the thread wakes this often to take the ticks out
+#: The recorders not closed yet: closed at the interpreter's exit, so that a program that forgets
+#: to close one still leaves a finished file (a killed one leaves the file up to its last flush).
+_OPEN: weakref.WeakSet[Recorder] = weakref.WeakSet()
 _BATCH = 1  # ticks written between two releases of the GIL: a tick's work at most (~10 us)
 
 
@@ -321,6 +327,7 @@ class Recorder:
         self._closed = False
         self._thread = threading.Thread(target=self._run, name="robustpid-telemetry", daemon=True)
         self._thread.start()
+        _OPEN.add(self)
 
     # ------------------------------------------------------------------ loops
 
@@ -566,6 +573,7 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
+        _OPEN.discard(self)
         self._stop.set()
         self._thread.join()
         self._drain()
@@ -597,3 +605,11 @@ class Recorder:
             f"Recorder({self.writer!r}, loops={list(self._names)!r}, recorded={self.recorded}, "
             f"dropped={self.dropped})"
         )
+
+
+@atexit.register
+def _close_open_recorders() -> None:
+    # at the interpreter's exit: finish the files of the recorders nobody closed
+    for rec in list(_OPEN):
+        with contextlib.suppress(Exception):
+            rec.close()

@@ -88,7 +88,7 @@ def pid_settings(pid: PID) -> dict[str, Any]:
 
 
 class LoopChannel:
-    """One loop of a :class:`Recorder`: a name and its PID; :meth:`record` once per tick.
+    """One loop of a :class:`Recorder`: a name and its PID, one :meth:`LoopChannel.record` a tick.
 
     Made by :meth:`Recorder.loop`.
 

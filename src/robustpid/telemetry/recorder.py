@@ -21,12 +21,15 @@ Standard library only (the MCAP writer imports ``mcap`` when it is built).
 
 from __future__ import annotations
 
+import atexit
 import collections
+import contextlib
 import inspect
 import math
 import os
 import threading
 import time
+import weakref
 from collections.abc import Mapping
 from typing import Any
 
@@ -52,7 +55,10 @@ DEFAULT_CAPACITY = 16_384
 #: (plus the ticks still in the buffer).
 DEFAULT_FLUSH_S = 0.5
 _POLL_S = 0.02  # [s] the thread wakes this often to take the ticks out
-_BATCH = 64  # ticks written between two releases of the GIL (a few hundred microseconds)
+#: The recorders not closed yet: closed at the interpreter's exit, so that a program that forgets
+#: to close one still leaves a finished file (a killed one leaves the file up to its last flush).
+_OPEN: weakref.WeakSet[Recorder] = weakref.WeakSet()
+_BATCH = 1  # ticks written between two releases of the GIL: a tick's work at most (~10 us)
 
 
 def pid_settings(pid: PID) -> dict[str, Any]:
@@ -82,7 +88,7 @@ def pid_settings(pid: PID) -> dict[str, Any]:
 
 
 class LoopChannel:
-    """One loop of a :class:`Recorder`: a name and its PID; :meth:`record` once per tick.
+    """One loop of a :class:`Recorder`: a name and its PID, one :meth:`LoopChannel.record` a tick.
 
     Made by :meth:`Recorder.loop`.
 
@@ -321,6 +327,7 @@ class Recorder:
         self._closed = False
         self._thread = threading.Thread(target=self._run, name="robustpid-telemetry", daemon=True)
         self._thread.start()
+        _OPEN.add(self)
 
     # ------------------------------------------------------------------ loops
 
@@ -494,12 +501,13 @@ class Recorder:
         names = self._names
         write = self.writer.write
         while buf:
-            n = min(len(buf), _BATCH)
-            if self.error is not None:
+            if self.error is not None:  # nothing is written any more: empty the buffer
+                n = len(buf)
                 for _ in range(n):
                     take()
                 self._discarded += n
                 continue
+            n = min(len(buf), _BATCH)
             done = 0
             with self._io:
                 try:
@@ -511,7 +519,7 @@ class Recorder:
                 except Exception as exc:  # a full disk, a closed file: stop writing, count
                     self.error = exc
             self._written += done
-            time.sleep(0)  # let the control thread have the GIL between two batches
+            time.sleep(0)  # a control thread waiting for the GIL takes it here
 
     def _run(self) -> None:
         next_flush = time.monotonic() + self.flush_s
@@ -565,6 +573,7 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
+        _OPEN.discard(self)
         self._stop.set()
         self._thread.join()
         self._drain()
@@ -596,3 +605,11 @@ class Recorder:
             f"Recorder({self.writer!r}, loops={list(self._names)!r}, recorded={self.recorded}, "
             f"dropped={self.dropped})"
         )
+
+
+@atexit.register
+def _close_open_recorders() -> None:
+    # at the interpreter's exit: finish the files of the recorders nobody closed
+    for rec in list(_OPEN):
+        with contextlib.suppress(Exception):
+            rec.close()

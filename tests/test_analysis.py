@@ -421,3 +421,98 @@ def test_tracking_and_integral_figures_are_ordered(values: list[float], axes: in
     ie = integral_errors(e, dt=0.5)
     assert ie.iae >= 0.0 and ie.ise >= 0.0 and ie.itae >= 0.0
     assert ie.iae == pytest.approx(te.mean_abs * 0.5 * len(e), rel=1e-9, abs=1e-9)
+
+
+# --- the array forms against the definitions, sample by sample --------------------------------
+
+
+def _overshoot_twin(
+    t: np.ndarray, e: np.ndarray, events: list[float], end: float, cuts: list[float]
+) -> list[float]:
+    # overshoot_after_events written with one boolean mask per window
+    out = []
+    for k, ev in enumerate(events):
+        stop = min([end] + [c for c in cuts if c > ev] + events[k + 1 : k + 2])
+        seg = e[(t >= ev) & (t < stop)]
+        value = 0.0
+        if len(seg):
+            peak = int(np.argmax(np.abs(seg)))
+            sign0 = np.sign(seg[peak])
+            if sign0 != 0:
+                later = seg[peak:]
+                back = [i for i, v in enumerate(later) if np.sign(v) == -sign0]
+                if back:
+                    value = max(float(-sign0 * v) for v in later[back[0] :])
+        out.append(value)
+    return out
+
+
+def _oscillation_twin(
+    t: np.ndarray, e: np.ndarray, u: np.ndarray, limit: float, amplitude: float
+) -> int:
+    # oscillation_count sample by sample: a window of samples, the command at both limits or
+    # four hysteresis crossings
+    count = 0
+    for w in range(math.floor((t[-1] - t[0]) / 1.0 + 1e-9)):
+        sel = (t >= t[0] + w) & (t < t[0] + w + 1)
+        if not sel.any():
+            continue
+        if u[sel].max() >= 0.99 * limit and u[sel].min() <= -0.99 * limit:
+            count += 1
+            continue
+        side = n = 0
+        for v in e[sel]:
+            if v >= amplitude and side <= 0:
+                n += side < 0
+                side = 1
+            elif v <= -amplitude and side >= 0:
+                n += side > 0
+                side = -1
+        count += n >= 4
+    return count
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_array_forms_equal_the_definitions_sample_by_sample(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = 6000
+    t = np.arange(n) * 1e-3
+    if seed % 3 == 2:
+        t[3000:] += 1.5  # a gap: a window without samples
+    events = sorted(rng.uniform(0.0, 5.5, rng.integers(1, 6)).tolist())
+    # after each event a decaying wobble, with noise and spikes: inside and outside the band,
+    # crossings back through zero, windows at both command limits, NaN samples
+    e = rng.normal(0.0, rng.uniform(0.0005, 0.004), n)
+    for ev in events:
+        after = t >= ev
+        tau = t[after] - ev
+        e[after] += 0.08 * np.sin(tau * rng.uniform(10, 40)) * np.exp(-tau * rng.uniform(1, 6))
+    e[rng.integers(0, n, 4)] = np.nan if seed == 5 else 0.3
+    u = np.clip(np.sin(t * rng.uniform(1, 20)) * rng.uniform(0.5, 1.5), -1.0, 1.0)
+    cuts = sorted(rng.uniform(0.0, 6.0, rng.integers(0, 3)).tolist())
+    end = float(rng.uniform(4.0, t[-1])) if seed % 2 else None
+    band, hold = math.radians(1.0), float(rng.choice([0.0, 0.1, 0.5]))
+    for closed in (True, False):
+        kw: dict[str, Any] = {"end": end, "cuts": cuts, "include_end": closed}
+        assert analysis.first_hold_after_events(
+            t, e, events, band=band, hold=hold, **kw
+        ) == settling_after_events(t, e, events, band=band, hold=hold, **kw)
+    stop = float(t[-1])
+    got = overshoot_after_events(t, e, events, end=stop, cuts=cuts, include_end=False)
+    assert got == _overshoot_twin(t, e, events, stop, cuts)
+    amp = math.radians(2.0)
+    for limit in (1.0, 0.5, 5.0):
+        want = _oscillation_twin(t, e, u, limit, amp)
+        assert oscillation_count(t, e, amplitude=amp, command=u, limit=limit) == want
+    wobble = np.where(np.arange(n) % 50 < 25, 2 * amp, -2 * amp)
+    expected = _oscillation_twin(t, wobble, u * 0, 1.0, amp)
+    assert expected >= 5
+    assert oscillation_count(t, wobble, amplitude=amp, command=u * 0, limit=1.0) == expected
+    assert oscillation_count(t, wobble, amplitude=amp) == expected
+
+
+def test_first_hold_after_events_needs_a_hold() -> None:
+    with pytest.raises(TypeError, match="hold"):
+        analysis.first_hold_after_events([0.0, 1.0], [0.0, 0.0], [0.0], band=0.1, hold=None)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="band"):
+        analysis.first_hold_after_events([0.0, 1.0], [0.0, 0.0], [0.0], band=0.0, hold=0.1)

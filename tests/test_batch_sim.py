@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-from robustpid.analysis import integral_errors
 from robustpid.batch.parts import BatchActuator, BatchHold, BatchKicks, BatchSensor, draw_noise
 from robustpid.batch.pendulum import run_episodes
 from robustpid.batch.plants import BatchPendulum
@@ -185,51 +184,6 @@ def test_batched_kicks_and_holds_follow_the_scalar_schedule() -> None:
             assert (xa[0] == hd.value) == (pin_a is not None and col in pin_a)
     # every kick was applied once: the row holds their sum
     assert row.tolist() == [2.0, 0.0]
-
-
-@pytest.mark.parametrize("seed", range(6))
-def test_the_vectorised_metrics_equal_the_definitions(seed: int) -> None:
-    from robustpid.batch import pendulum as bp
-    from robustpid.bench import metrics
-
-    rng = np.random.default_rng(seed)
-    n = 8000
-    t = np.arange(n) * 1e-3
-    events = sorted(rng.uniform(0.0, 7.5, rng.integers(1, 6)).tolist())
-    # after each event a decaying wobble, with noise and a few spikes: inside and outside the
-    # band, crossings back through zero, windows at both command limits
-    e = rng.normal(0.0, rng.uniform(0.0005, 0.004), n)
-    for ev in events:
-        after = t >= ev
-        tau = t[after] - ev
-        e[after] += 0.08 * np.sin(tau * rng.uniform(10, 40)) * np.exp(-tau * rng.uniform(1, 6))
-    e[rng.integers(0, n, 4)] = np.nan if seed == 5 else 0.3
-    u = np.clip(np.sin(t * rng.uniform(1, 20)) * rng.uniform(0.5, 1.5), -1.0, 1.0)
-    cuts = rng.uniform(0.0, 8.0, rng.integers(0, 3)).tolist()
-    end = float(rng.uniform(5.0, 8.2)) if seed % 2 else None
-    inside = np.abs(e) <= bp.BAND
-    got = bp._stabilization_times(t, inside, bp._runs(inside), events, end, cuts)
-    assert got == metrics.stabilization_times(t, e, events, end=end, cuts=cuts)
-    got_o = bp._max_overshoot_deg(t, e, events, cuts)
-    assert got_o == metrics.max_overshoot_deg(t, e, events, cuts)
-    for limit in (1.0, 0.5):
-        want = metrics.oscillation_incidents(t, e, u, limit)
-        assert bp._oscillation_incidents(t, e, u, limit) == want
-    gap = t.copy()
-    gap[4000:] += 1.5  # a window without samples
-    for limit in (1.0, 0.5):
-        want = metrics.oscillation_incidents(gap, e, u, limit)
-        assert bp._oscillation_incidents(gap, e, u, limit) == want
-    for x in (e, u):
-        got_i, want_i = bp._iae(x, 1e-3), integral_errors(x, dt=1e-3).iae
-        assert got_i == want_i or (math.isnan(got_i) and math.isnan(want_i))
-    amp = math.radians(2.0)
-    wobble = np.where(np.arange(n) % 50 < 25, 2 * amp, -2 * amp)
-    assert (
-        bp._oscillation_incidents(t, wobble, u * 0, 1.0)
-        == 7
-        == (metrics.oscillation_incidents(t, wobble, u * 0, 1.0))
-    )
 
 
 def test_noise_drawn_in_blocks_is_the_noise_drawn_at_once() -> None:

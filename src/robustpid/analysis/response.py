@@ -34,6 +34,7 @@ import numpy as np
 
 from robustpid import _validate
 from robustpid.analysis.samples import (
+    HOLD_SLACK_S,
     _cuts,
     _events,
     _hold,
@@ -50,6 +51,7 @@ __all__ = [
     "TrackingError",
     "disturbance_metrics",
     "final_value",
+    "first_hold_after_events",
     "integral_errors",
     "oscillation_count",
     "overshoot_after_events",
@@ -96,6 +98,14 @@ def _same_length(name: str, values: np.ndarray, n: int) -> np.ndarray:
             f"{name} must have one value per time (len(t) = {n}), got {values.shape[0]}"
         )
     return values
+
+
+def _indices(ta: np.ndarray, start: float, stop: float, closed: bool) -> tuple[int, int]:
+    # the samples of a window of a strictly increasing time array, by bisection: start <= t <
+    # stop (t <= stop when closed), as robustpid.analysis.samples' windows
+    lo = int(np.searchsorted(ta, start, side="left"))
+    hi = int(np.searchsorted(ta, stop, side="right" if closed else "left"))
+    return lo, max(lo, hi)
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -621,8 +631,8 @@ def overshoot_after_events(
     closed = _validate.flag("include_end", include_end)
     out = []
     for k, e in enumerate(ev):
-        stop = _segment_end(ev, k, end_v, cut_v, win)
-        seg = ea[(ta >= e) & ((ta <= stop) if closed else (ta < stop))]
+        lo, hi = _indices(ta, e, _segment_end(ev, k, end_v, cut_v, win), closed)
+        seg = ea[lo:hi]
         value = 0.0
         if len(seg):
             peak = int(np.argmax(np.abs(seg)))
@@ -631,6 +641,86 @@ def overshoot_after_events(
                 crossed = np.flatnonzero(np.sign(seg[peak:]) == -sign0)
                 if len(crossed):
                     value = float(np.max(-sign0 * seg[peak + crossed[0] :]))
+        out.append(value)
+    return out
+
+
+def first_hold_after_events(
+    t: object,
+    error: object,
+    events: object,
+    *,
+    band: float,
+    hold: float,
+    end: float | None = None,
+    cuts: Sequence[float] = (),
+    window: float | None = None,
+    include_end: bool = True,
+) -> list[float]:
+    """Per event: the time [s] until the error first stays within ``+-band`` for ``hold`` seconds.
+
+    The array form of :func:`robustpid.analysis.samples.settling_after_events` with a ``hold``
+    and the inclusive band (``|error| <= band``), for long traces: the stretches of samples
+    inside the band are found once, then each event's window (that of
+    :func:`robustpid.analysis.samples.event_windows`) is searched by bisection instead of sample
+    by sample. The same numbers (``tests/test_analysis.py`` pins them against the definition).
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times [s], finite and strictly increasing (uniform or not).
+    error : array_like
+        The deviation from the reference at each sample; NaN is never inside the band.
+    events : sequence of float
+        Event times [s], finite, in increasing order.
+    band : float
+        Half-width of the band [error units], > 0.
+    hold : float
+        How long [s] (>= 0) the error must stay inside.
+    end : float or None
+        No window runs past this time [s]; ``None``: the end of the trace.
+    cuts : sequence of float
+        Times [s] at which a window ends early.
+    window : float or None
+        Longest window [s] after an event, > 0; ``None``: no limit.
+    include_end : bool
+        Whether a sample exactly at a window's end belongs to it.
+
+    Returns
+    -------
+    list of float
+        One settling time per event [s], ``math.inf`` for one that never settles.
+    """
+    ta = _time_array(t)
+    ea = _same_length("error", _array("error", error), len(ta))
+    ev = _events(events)
+    band = _validate.positive("band", band)
+    held = _hold(hold)
+    if held is None:
+        raise TypeError("hold must be a real number of seconds >= 0, got None")
+    end_v = _optional_time("end", end)
+    cut_v = _cuts(cuts)
+    win = _validate.optional_positive("window", window)
+    closed = _validate.flag("include_end", include_end)
+    # the stretches of consecutive samples inside: first indices, and one past their last
+    with np.errstate(invalid="ignore"):
+        inside = np.abs(ea) <= band
+    edges = np.diff(inside.astype(np.int8), prepend=0, append=0)
+    starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    need = held - HOLD_SLACK_S
+    out = []
+    for k, e in enumerate(ev):
+        lo, hi = _indices(ta, e, _segment_end(ev, k, end_v, cut_v, win), closed)
+        value = math.inf
+        first = int(np.searchsorted(stops, lo, side="right"))  # stretches ending after lo
+        last = int(np.searchsorted(starts, hi, side="left"))  # stretches starting before hi
+        if first < last:
+            # each stretch clipped to the window: does its last sample come hold after its first?
+            s = np.maximum(starts[first:last], lo)
+            f = np.minimum(stops[first:last], hi) - 1
+            ok = np.flatnonzero(ta[f] - ta[s] >= need)
+            if len(ok):
+                value = float(ta[s[ok[0]]]) - e
         out.append(value)
     return out
 
@@ -682,27 +772,33 @@ def oscillation_count(
     top = None if limit is None else _validate.positive("limit", limit)
     if len(ta) < 2:
         return 0
-    count = 0
+    t0 = float(ta[0])
     n_windows = math.floor((ta[-1] - ta[0]) / window + 1e-9)
-    for w in range(n_windows):
-        sel = (ta >= ta[0] + w * window) & (ta < ta[0] + (w + 1) * window)
-        e = ea[sel]
-        if len(e) == 0:
-            continue
-        if ua is not None and top is not None:
-            u = ua[sel]
-            if u.max() >= 0.99 * top and u.min() <= -0.99 * top:
-                count += 1
-                continue
-        side = 0
-        n = 0
-        for v in e:
-            if v >= amplitude and side <= 0:
-                n += side < 0
-                side = 1
-            elif v <= -amplitude and side >= 0:
-                n += side > 0
-                side = -1
-        if n >= crossings:
-            count += 1
-    return count
+    if n_windows <= 0:
+        return 0
+    # window w holds the samples with t0 + w window <= t < t0 + (w + 1) window: its indices
+    # edges[w] .. edges[w + 1] - 1 (found by bisection, so a long trace costs one pass)
+    edges = np.searchsorted(ta, [t0 + w * window for w in range(n_windows + 1)], side="left")
+    stop = int(edges[-1])
+    sizes = np.diff(edges)
+    full = sizes > 0  # a window without a sample does not count
+    if not full.any():
+        return 0
+    starts = edges[:-1][full]
+    counted = np.zeros(int(np.count_nonzero(full)), dtype=bool)
+    if ua is not None and top is not None:
+        # the command at both limits (within 1 %) in the window; NaN is at neither
+        u = ua[:stop]
+        counted = (np.maximum.reduceat(u, starts) >= 0.99 * top) & (
+            np.minimum.reduceat(u, starts) <= -0.99 * top
+        )
+    # the hysteresis crossings: a sample beyond +-amplitude whose side differs from the previous
+    # such sample's in the same window (the first beyond-sample of a window only sets the side)
+    e = ea[:stop]
+    side = np.where(e >= amplitude, 1, np.where(e <= -amplitude, -1, 0)).astype(np.int8)
+    beyond = np.flatnonzero(side)
+    signs = side[beyond]
+    window_of = np.repeat(np.arange(n_windows), sizes)[beyond]
+    change = (signs[1:] != signs[:-1]) & (window_of[1:] == window_of[:-1])
+    crossed = np.bincount(window_of[1:][change], minlength=n_windows)[full]
+    return int(np.count_nonzero(counted | (crossed >= crossings)))

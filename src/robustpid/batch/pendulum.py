@@ -10,12 +10,10 @@ same controller, index, rig and gains (``tests/test_batch_sim.py`` pins it).
 
 Episodes run in chunks of ``chunk``: memory grows with the chunk, not with the whole call. Per
 episode of a chunk the run holds the recorded angle and applied torque (two floats per control
-tick), from which the episode's metrics are computed as :func:`run_episode` computes them, and a
+tick), from which the episode's metrics are computed by
+:func:`robustpid.bench.pendulum.episode_metrics`, as :func:`run_episode` computes them, and a
 block of the gyro's noise: the scalar simulator draws an episode's noise up front, this draws
-the same numbers from the same generator block by block. The metrics with a loop over samples
-in their definitions (stabilization, overshoot, oscillation incidents) are computed here by
-bisection and runs of samples (the same figures, pinned against :mod:`robustpid.bench.metrics`
-in the tests), and so are the integrals of :func:`robustpid.analysis.integral_errors`.
+the same numbers from the same generator block by block.
 
 The PID controllers are :class:`~robustpid.batch.BatchPID` rows, each built with its scalar
 PID's settings (the cascade: one per level, the rate level's saturation reported to the angle
@@ -33,13 +31,13 @@ from typing import Any
 import numpy as np
 
 from robustpid import _validate
-from robustpid.analysis.samples import HOLD_SLACK_S
 from robustpid.batch.parts import BatchActuator, BatchHold, BatchKicks, BatchSensor, NoiseBlocks
 from robustpid.batch.pid import BatchPID
 from robustpid.batch.plants import BatchPendulum
 from robustpid.bench.pendulum import (
     CONTROLLERS,
     Schedule,
+    episode_metrics,
     episode_schedule,
     lqr_gains,
     make_controller,
@@ -54,9 +52,6 @@ __all__ = ["CHUNK", "run_episodes"]
 #: Episodes integrated together by default (memory per episode: the recorded angle and torque,
 #: 16 bytes per control tick, 480 kB for a 30 s episode, and 32 kB of gyro noise).
 CHUNK = 512
-
-#: The stabilization band of robustpid.bench.metrics.stabilization_times [rad].
-BAND = math.radians(1.0)
 
 
 def _bound(value: float | None, default: float) -> float:
@@ -249,175 +244,6 @@ def _setpoint_events(
     }
 
 
-def _segment_stop(events: list[float], k: int, end: float | None, cuts: list[float]) -> float:
-    # where event k's window ends (robustpid.analysis.samples.event_windows): the next event,
-    # the next cut after it or the end, whichever comes first
-    e = events[k]
-    stop = events[k + 1] if k + 1 < len(events) else math.inf
-    if end is not None:
-        stop = min(stop, end)
-    later = [c for c in cuts if c > e]
-    if later:
-        stop = min(stop, *later)
-    return stop
-
-
-def _stabilization_times(
-    t: np.ndarray,
-    inside: np.ndarray,
-    runs: tuple[np.ndarray, np.ndarray],
-    events: list[float],
-    end: float | None,
-    cuts: list[float],
-    hold: float = 0.5,
-) -> list[float]:
-    # robustpid.bench.metrics.stabilization_times with its band and hold, by runs of samples
-    # inside the band instead of sample by sample: per event, the first run (clipped to the
-    # event's window, its end sample included) whose last sample is ``hold`` (less the slack)
-    # after its first; tests/test_batch_sim.py pins it against the definition
-    starts, stops = runs
-    need = hold - HOLD_SLACK_S
-    ev = sorted(events)
-    out = []
-    for k, e in enumerate(ev):
-        stop = _segment_stop(ev, k, end, cuts)
-        lo = int(np.searchsorted(t, e, side="left"))
-        hi = max(lo, int(np.searchsorted(t, stop, side="right")))
-        value = math.inf
-        if lo < hi:
-            first = int(np.searchsorted(stops, lo, side="right"))  # runs ending after lo
-            last = int(np.searchsorted(starts, hi, side="left"))  # runs starting before hi
-            if first < last:
-                s = np.maximum(starts[first:last], lo)
-                f = np.minimum(stops[first:last], hi) - 1
-                ok = np.flatnonzero(t[f] - t[s] >= need)
-                if len(ok):
-                    value = float(t[s[ok[0]]]) - e
-        out.append(value)
-    return out
-
-
-def _runs(inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    # the stretches of consecutive True: (first indices, one past the last indices)
-    edges = np.diff(inside.astype(np.int8), prepend=0, append=0)
-    return np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-
-
-def _max_overshoot_deg(
-    t: np.ndarray, e: np.ndarray, events: list[float], cuts: list[float]
-) -> float:
-    # robustpid.bench.metrics.max_overshoot_deg, each event's segment found by bisection
-    ev = sorted(events)
-    end = float(t[-1])
-    worst = 0.0
-    for k, start in enumerate(ev):
-        stop = _segment_stop(ev, k, end, cuts)
-        lo = int(np.searchsorted(t, start, side="left"))
-        hi = int(np.searchsorted(t, stop, side="left"))
-        seg = e[lo:hi]
-        value = 0.0
-        if len(seg):
-            peak = int(np.argmax(np.abs(seg)))
-            sign0 = np.sign(seg[peak])
-            if sign0 != 0:
-                crossed = np.flatnonzero(np.sign(seg[peak:]) == -sign0)
-                if len(crossed):
-                    value = float(np.max(-sign0 * seg[peak + crossed[0] :]))
-        worst = max(worst, value)
-    return math.degrees(worst)
-
-
-def _oscillation_incidents(
-    t: np.ndarray,
-    e: np.ndarray,
-    u: np.ndarray,
-    limit: float,
-    window: float = 1.0,
-    amplitude: float = math.radians(2.0),
-    crossings: int = 4,
-) -> int:
-    # robustpid.bench.metrics.oscillation_incidents: per window, the hysteresis crossings are
-    # the sign changes between consecutive samples beyond +-amplitude
-    if len(t) < 2:
-        return 0
-    t0 = float(t[0])
-    n_windows = math.floor((float(t[-1]) - t0) / window + 1e-9)
-    if n_windows <= 0:
-        return 0
-    # window w holds the samples with t0 + w window <= t < t0 + (w + 1) window
-    edges = np.searchsorted(t, [t0 + w * window for w in range(n_windows + 1)], side="left")
-    stop = int(edges[-1])
-    sizes = np.diff(edges)
-    full = sizes > 0
-    if not full.any():
-        return 0
-    starts = edges[:-1][full]
-    # the command at both limits within a window
-    top, bottom = 0.99 * limit, -0.99 * limit
-    both = (np.maximum.reduceat(u[:stop], starts) >= top) & (
-        np.minimum.reduceat(u[:stop], starts) <= bottom
-    )
-    # the hysteresis crossings: sign changes between consecutive samples beyond +-amplitude,
-    # both in the same window
-    e = e[:stop]
-    side = np.where(e >= amplitude, 1, np.where(e <= -amplitude, -1, 0)).astype(np.int8)
-    beyond = np.flatnonzero(side)
-    signs = side[beyond]
-    window_of = np.repeat(np.arange(n_windows), sizes)[beyond]
-    change = (signs[1:] != signs[:-1]) & (window_of[1:] == window_of[:-1])
-    counts = np.bincount(window_of[1:][change], minlength=n_windows)[full]
-    return int(np.count_nonzero(both | (counts >= crossings)))
-
-
-def _iae(x: np.ndarray, dt: float) -> float:
-    # robustpid.analysis.integral_errors(x, dt=dt).iae: the rectangle rule's sum of |x| times dt
-    return float(np.sum(np.abs(x)) * dt)
-
-
-def _metrics(
-    controller: str,
-    index: int,
-    rig: Rig,
-    sched: Schedule,
-    t: np.ndarray,
-    sp: np.ndarray,
-    theta: np.ndarray,
-    applied: np.ndarray,
-) -> dict[str, Any]:
-    # the figures of robustpid.bench.pendulum.run_episode from the recorded trace
-    fallen = np.flatnonzero(np.abs(theta) > math.radians(rig.fall_deg))
-    fall = float(t[fallen[0]]) if len(fallen) else None
-    end = fall if fall is not None else float(t[-1])
-    e, u = sp - theta, applied
-    if fall is not None:
-        keep = t <= end
-        t, e, u = t[keep], e[keep], u[keep]
-    events = [s for s, _ in sched.steps] + [s for s, _ in sched.pushes]
-    cuts = [sched.hold_start]
-    before = [ev for ev in events if ev < end]
-    inside = np.abs(e) <= BAND
-    runs = _runs(inside)
-    stab = _stabilization_times(t, inside, runs, before, end, cuts)
-    stab += [math.inf] * (len(events) - len(before))
-    release = sched.hold_start + rig.hold_s
-    recovery = (
-        _stabilization_times(t, inside, runs, [release], end, [])[0] if release < end else math.inf
-    )
-    dt = 1.0 / rig.control_hz
-    return {
-        "controller": controller,
-        "episode": index,
-        "fell": fall is not None,
-        "stabilization_time_s": float(np.median(stab)) if stab else math.nan,
-        "release_recovery_s": recovery,
-        "max_overshoot_deg": _max_overshoot_deg(t, e, before, cuts),
-        "oscillation_incidents": _oscillation_incidents(t, e, u, rig.torque_limit),
-        "iae": _iae(e, dt) if fall is None else math.inf,
-        "effort": _iae(u, dt),
-        "saturated_share": float(np.mean(np.abs(u) >= 0.99 * rig.torque_limit)),
-    }
-
-
 def _loops(
     controller: str, rigs: Sequence[Rig], gains: Sequence[Mapping[str, float] | None]
 ) -> list[Any]:
@@ -559,7 +385,7 @@ def _run_chunk(
             out.append(run_episode(controller, index, rig, gains[col]))
             continue
         out.append(
-            _metrics(
+            episode_metrics(
                 controller,
                 index,
                 rig,

@@ -12,8 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from robustpid.analysis.response import oscillation_count, overshoot_after_events
-from robustpid.analysis.samples import settling_after_events
+from robustpid.analysis.response import (
+    first_hold_after_events,
+    oscillation_count,
+    overshoot_after_events,
+)
 
 __all__ = [
     "bootstrap_median",
@@ -39,7 +42,8 @@ def stabilization_times(
     event to the start of the first stretch of at least ``hold`` [s] during which
     ``|error| <= band``, the stretch ending before the next event, the next of ``cuts`` (e.g. an
     obstacle taking hold) or ``end`` (the sample at that time included). ``inf`` when there is
-    no such stretch. :func:`robustpid.analysis.settling_after_events` with the events sorted.
+    no such stretch. :func:`robustpid.analysis.settling_after_events` with the events sorted (in
+    its array form, :func:`robustpid.analysis.first_hold_after_events`).
 
     Parameters
     ----------
@@ -58,7 +62,7 @@ def stabilization_times(
     cuts : sequence of float
         Times [s] at which an event's stretch ends early.
     """
-    return settling_after_events(
+    return first_hold_after_events(
         t, error, sorted(events), band=band, hold=hold, end=end, cuts=cuts, include_end=True
     )
 

@@ -76,6 +76,7 @@ __all__ = [
     "GAIN_NAMES",
     "RIG",
     "Rig",
+    "episode_metrics",
     "episode_schedule",
     "make_controller",
     "push_ceiling",
@@ -294,13 +295,58 @@ def run_episode(
     sim = build_simulator(controller, sched, seed=index, rig=rig, gains=gains)
     res = sim.run(rig.episode_s, [sched.start_angle, 0.0])
     name = sim.controllers[0].name
-    sp = res.signals[f"{name}.setpoint"]
-    theta = res.state("theta")
-    t = res.t
-    fall = _fall_time(res, rig)
+    return episode_metrics(
+        controller,
+        index,
+        rig,
+        sched,
+        res.t,
+        res.signals[f"{name}.setpoint"],
+        res.state("theta"),
+        res.u_applied[:, 0],
+    )
+
+
+def episode_metrics(
+    controller: str,
+    index: int,
+    rig: Rig,
+    schedule: Schedule,
+    t: np.ndarray,
+    setpoint: np.ndarray,
+    theta: np.ndarray,
+    applied: np.ndarray,
+) -> dict[str, Any]:
+    """The figures of one episode from its recorded trace: what :func:`run_episode` returns.
+
+    The one home of an episode's scoring: the scalar episode and the batched ones
+    (:func:`robustpid.batch.pendulum.run_episodes`) both call it on their recordings.
+
+    Parameters
+    ----------
+    controller : str
+        The controller's name (copied into the result).
+    index : int
+        The episode's index (copied into the result).
+    rig : Rig
+        The rig: its fall angle, torque limit and control rate.
+    schedule : Schedule
+        The episode's schedule (its setpoint steps, pushes and obstacle).
+    t : numpy.ndarray
+        Sample times [s], at the control rate from 0.
+    setpoint : numpy.ndarray
+        The angle setpoint at each sample [rad].
+    theta : numpy.ndarray
+        The true angle at each sample [rad].
+    applied : numpy.ndarray
+        The torque applied at each sample [N m].
+    """
+    fallen = np.flatnonzero(np.abs(theta) > math.radians(rig.fall_deg))
+    fall = float(t[fallen[0]]) if len(fallen) else None
     end = fall if fall is not None else float(t[-1])
     keep = t <= end
-    t, e, u = t[keep], (sp - theta)[keep], res.u_applied[keep, 0]
+    t, e, u = t[keep], (setpoint - theta)[keep], applied[keep]
+    sched = schedule
     events = [s for s, _ in sched.steps] + [s for s, _ in sched.pushes]
     cuts = [sched.hold_start]
     before = [ev for ev in events if ev < end]

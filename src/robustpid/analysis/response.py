@@ -80,12 +80,12 @@ def _array(name: str, values: object, ndim: tuple[int, ...] = (1,)) -> np.ndarra
 
 def _time_array(t: object) -> np.ndarray:
     ta = _array("t", t)
-    bad = np.flatnonzero(~np.isfinite(ta))
-    if bad.size:
+    # the common case in two passes with no index arrays; the first offender only on failure
+    if not np.isfinite(ta).all():
+        bad = np.flatnonzero(~np.isfinite(ta))
         raise ValueError(f"t must be finite, got t[{bad[0]}] = {ta[bad[0]]!r}")
-    back = np.flatnonzero(np.diff(ta) <= 0)
-    if back.size:
-        i = int(back[0])
+    if (ta[1:] <= ta[:-1]).any():
+        i = int(np.flatnonzero(ta[1:] <= ta[:-1])[0])
         raise ValueError(
             f"t must be strictly increasing, got t[{i}] = {ta[i]!r}, t[{i + 1}] = {ta[i + 1]!r}"
         )
@@ -492,10 +492,10 @@ def integral_errors(
         sq = e * e
         if dt is not None:
             step = _validate.positive("dt", dt)
-            tau = np.arange(len(e)) * step
+            tau = np.arange(len(e), dtype=float) * step  # k * dt, as the integers times dt
             if method == "rectangle":
                 return IntegralErrors(
-                    float(np.sum(a) * step), float(np.sum(sq) * step), float(np.sum(tau * a) * step)
+                    float(a.sum() * step), float(sq.sum() * step), float((tau * a).sum() * step)
                 )
             w = np.full(len(e) - 1, step)
         else:

@@ -15,6 +15,7 @@ from robustpid.filters import (
     wrap_angle,
 )
 from robustpid.pid import ANTI_WINDUP_STRATEGIES, DT_POLICIES, PID, PIDComponents
+from robustpid.smith import SmithPredictor
 
 __all__ = [
     "ANTI_WINDUP_STRATEGIES",
@@ -26,6 +27,7 @@ __all__ = [
     "Notch",
     "PIDComponents",
     "SlewLimiter",
+    "SmithPredictor",
     "__version__",
     "cutoff_from_alpha",
     "cutoff_from_euler_time_constant",

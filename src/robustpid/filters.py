@@ -30,8 +30,11 @@ __all__ = [
     "FAULT_NONE",
     "FAULT_OVERFLOW",
     "FAULT_SAMPLE",
+    "AttitudeComplementaryFilter",
+    "ComplementaryFilter",
     "LowPass",
     "Notch",
+    "RateEstimator",
     "SlewLimiter",
     "cutoff_from_alpha",
     "cutoff_from_euler_time_constant",
@@ -703,3 +706,7 @@ class Notch:
 
     def __repr__(self) -> str:
         return f"Notch(center_hz={self._center_hz!r}, bandwidth_hz={self._bandwidth_hz!r})"
+
+
+# the estimators build on the parts above (their fault codes, wrap_angle): imported last
+from robustpid._estimators import AttitudeComplementaryFilter, ComplementaryFilter, RateEstimator  # noqa: E402

@@ -376,7 +376,7 @@ class AttitudeComplementaryFilter:
     --------
     >>> f = AttitudeComplementaryFilter(time_constant=1.0)
     >>> q = f.update((0.0, 0.0, 9.81), (0.0, 0.0, 0.0), dt=0.01)  # level: the identity
-    >>> [round(c, 6) for c in q]
+    >>> [round(c, 6) + 0.0 for c in q]
     [1.0, 0.0, 0.0, 0.0]
     """
 
@@ -605,15 +605,14 @@ class RateEstimator:
     exact after the transients, for any sequence of ``dt`` (the prediction of a constant rate is
     exact, so the residual is zero); a sinusoid's is attenuated and delayed as
     :meth:`response` gives (the exact discrete response at a fixed ``dt``; the continuous one
-    to within about ``f dt`` relative). Position noise ``sigma`` reaches the rate about
-    ``sigma w^1.5`` times smaller than a finite difference's ``sigma sqrt(2) / dt`` at
-    ``w dt << 1``.
+    to within about ``pi f dt`` relative). White position noise of rms ``sigma`` reaches the rate
+    as about ``sigma sqrt(w^3 dt / 4)`` (``zeta = 1``, ``w dt << 1``), against
+    ``sigma sqrt(2) / dt`` for a finite difference: ``(w dt)^1.5 / sqrt(8)`` of it.
 
-    **Quantised signals.** ``resolution`` (e.g. ``2 pi / 4096`` for a 4096-count encoder that
-    rounds to the nearest count) makes the correction consistent with the quantiser: the true
-    value lies within half a step of the reading, so a prediction inside that band is not
-    corrected at all, and one outside is pulled to the band's edge. A ramp is still exact (its
-    prediction is exact), and the sawtooth error of the quantiser no longer reaches the rate.
+    **Quantised signals** (an encoder's counts) need nothing more: the quantiser's error is
+    noise of rms ``step / sqrt(12)`` while the signal moves (and none at rest), which the tracker
+    filters like any other (on the pendulum rig's 4096-count encoder at 1 kHz, a 20 Hz estimator
+    cuts the rate noise of finite differences 13-fold; ``benchmarks/bench_estimators.py``).
 
     Parameters
     ----------
@@ -622,8 +621,6 @@ class RateEstimator:
     damping : float
         ``zeta``, finite and > 0 (default 1: critically damped, no overshoot of the rate after a
         change of slope).
-    resolution : float or None
-        The signal's quantisation step [signal units], or ``None`` (default: a linear filter).
 
     Attributes
     ----------
@@ -655,18 +652,14 @@ class RateEstimator:
         "_last_dt",
         "_position",
         "_rate",
-        "_resolution",
         "_zeta",
         "fault_count",
         "last_fault",
     )
 
-    def __init__(
-        self, bandwidth_hz: float, damping: float = 1.0, resolution: float | None = None
-    ) -> None:
+    def __init__(self, bandwidth_hz: float, damping: float = 1.0) -> None:
         self._bw = _validate.positive("bandwidth_hz", bandwidth_hz)
         self._zeta = _validate.positive("damping", damping)
-        self._resolution = _validate.optional_positive("resolution", resolution)
         if not math.isfinite(_TWO_PI * self._bw * self._zeta):
             raise ValueError(f"bandwidth_hz * damping overflows, got {bandwidth_hz!r}, {damping!r}")
         self._last_dt = -1.0
@@ -685,11 +678,6 @@ class RateEstimator:
     def damping(self) -> float:
         """``zeta``."""
         return self._zeta
-
-    @property
-    def resolution(self) -> float | None:
-        """The quantisation step [signal units], or ``None``."""
-        return self._resolution
 
     @property
     def value(self) -> float:
@@ -740,10 +728,10 @@ class RateEstimator:
     def response(self, frequency_hz: float, dt: float) -> complex:
         """The complex gain from the signal to the rate estimate at ``frequency_hz``, fixed ``dt``.
 
-        The exact response of the linear filter (``resolution=None``) run at a fixed ``dt``
-        to a sinusoid, after its transients: a signal ``A sin(2 pi f t)`` gives the rate
-        ``|G| A sin(2 pi f t + arg G)``. The ideal derivative is ``j 2 pi f``; the ratio
-        ``G / (j 2 pi f)`` is the attenuation and the phase lag.
+        The exact response of the filter run at a fixed ``dt`` to a sinusoid, after its
+        transients: a signal ``A sin(2 pi f t)`` gives the rate ``|G| A sin(2 pi f t + arg G)``.
+        The ideal derivative is ``j 2 pi f``; the ratio ``G / (j 2 pi f)`` is the attenuation
+        and the phase lag.
 
         Parameters
         ----------
@@ -822,15 +810,6 @@ class RateEstimator:
             self._beta_dt = beta / dt
         predicted = self._position + self._rate * dt
         residual = sample - predicted
-        q = self._resolution
-        if q is not None:
-            half = 0.5 * q
-            if residual > half:
-                residual -= half
-            elif residual < -half:
-                residual += half
-            else:
-                residual = 0.0
         position = predicted + self._alpha * residual
         rate = self._rate + self._beta_dt * residual
         if position - position != 0.0 or rate - rate != 0.0:
@@ -841,6 +820,4 @@ class RateEstimator:
 
     def __repr__(self) -> str:
         extra = "" if self._zeta == 1.0 else f", damping={self._zeta!r}"
-        if self._resolution is not None:
-            extra += f", resolution={self._resolution!r}"
         return f"RateEstimator(bandwidth_hz={self._bw!r}{extra})"

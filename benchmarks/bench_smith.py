@@ -151,7 +151,8 @@ def measure(ti_grid: Sequence[float] = (0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2)) -> d
     for ti in ti_grid:
         g = tune_smith(target, ti)
         candidates.append((load_iae("smith", g), ti, g))
-    best = min((c for c in candidates if c[0] is not None), key=lambda c: c[0])
+    stable = [(iae, ti, g) for iae, ti, g in candidates if iae is not None]
+    best = min(stable, key=lambda c: c[0])
     textbook = tune_smith(target, PLANT.time_constant)
     loops = {
         "simc_pi": ("pi", gains_simc),

@@ -37,6 +37,7 @@ def number(pattern: str, text: str) -> float:
 
 def test_every_example_is_tested() -> None:
     tested = {"cascade.py", "realtime_loop.py", "simulation.py"}
+    tested |= {"estimators.py", "smith_predictor.py"}  # run by test_estimators.py, test_smith.py
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 

@@ -243,6 +243,12 @@ class SmithPredictor:
         k = self._gain
         target = k * self._command
         x_now = target + (self._x_now - target) * self._decay
+        if self._delay == 0.0:
+            if x_now - x_now != 0.0:
+                return False
+            self._x_now = self._x_delayed = x_now
+            self._t += dt
+            return True
         # the delayed model over [t - L, t + dt - L]: the commands of that window, in turn
         start = self._t - self._delay
         end = start + dt

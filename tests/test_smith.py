@@ -285,3 +285,43 @@ def test_the_example_shows_the_smith_predictor_beating_the_pi_at_the_same_ms() -
     assert iae[("exact model", "Smith predictor")] == README_IAE["exact"][2]
     assert iae[("dead time +20 %", "SIMC PI")] == README_IAE["L +20 %"][0]
     assert iae[("dead time +20 %", "Smith predictor")] == README_IAE["L +20 %"][2]
+
+
+def test_the_integrated_error_of_a_load_step_is_fixed_by_the_integral_gain() -> None:
+    # the guide's reading of the table: 1 / ki for the PI, 1 / ki + K L for the Smith predictor,
+    # whatever the process (stable), and the IAE equals it where the response keeps its sign
+    pytest.importorskip("scipy")
+    import numpy as np
+
+    bench = load_benchmark("bench_smith")
+    from robustpid.tuning.models import FOPDT, PIDGains
+
+    pi, smith = PIDGains(0.5, 0.5), PIDGains(1.1771, 1.1771 / 0.8)
+    for plant in (bench.PLANT, FOPDT(0.8, 1.0, 1.0), FOPDT(1.0, 1.2, 1.0)):
+        _, y = bench.simulate("pi", pi, plant, duration=80.0)
+        assert float(np.sum(y) * bench.DT) == pytest.approx(1.0 / pi.ki, rel=1e-4)
+        _, y = bench.simulate("smith", smith, plant, duration=80.0)
+        expected = 1.0 / smith.ki + bench.PLANT.gain * bench.PLANT.delay
+        assert float(np.sum(y) * bench.DT) == pytest.approx(expected, rel=1e-4)
+
+
+def test_the_guides_step_and_load_figures() -> None:
+    # the load peaks, setpoint overshoots and settling times the guide quotes
+    pytest.importorskip("scipy")
+    import numpy as np
+
+    bench = load_benchmark("bench_smith")
+    from robustpid.tuning.models import PIDGains
+
+    figures = {}
+    for name, kind, gains in (("simc", "pi", PIDGains(0.5, 0.5)),
+                              ("best", "smith", PIDGains(1.1771, 1.1771 / 0.8))):  # fmt: skip
+        _, y = bench.simulate(kind, gains, duration=30.0)
+        t, s = bench.simulate(kind, gains, load=0.0, setpoint=1.0, duration=30.0)
+        outside = np.nonzero(np.abs(s - 1.0) > 0.02)[0]
+        figures[name] = (
+            round(float(y.max()), 3),
+            round(float(s.max() - 1.0) * 100.0, 1),
+            round(float(t[outside[-1] + 1]), 1),  # from the step
+        )
+    assert figures == {"simc": (0.725, 4.1, 6.0), "best": (0.685, 1.0, 3.2)}

@@ -47,6 +47,10 @@ def _bad_dt(dt: float) -> bool:
 
 def _vector(name: str, value: object) -> tuple[float, float, float]:
     # three real numbers (any sequence of three); non-finite ones are for the caller to judge
+    if value.__class__ is tuple and len(value) == 3:  # type: ignore[arg-type]
+        x, y, z = value  # type: ignore[misc]
+        if x.__class__ is float and y.__class__ is float and z.__class__ is float:
+            return (x, y, z)
     items = _validate.sequence(name, value, 3)
     return (
         _number(f"{name}[0]", items[0]),
@@ -68,7 +72,7 @@ class ComplementaryFilter:
     time constant at every ``dt`` rather than from a fixed per-sample weight: the filter is the
     continuous ``x' = rate + (angle - x) / tau``, which passes the angle measurement below
     ``1 / (2 pi tau)`` Hz and the integrated rate above it. The textbook blend
-    ``alpha = tau / (tau + dt)`` is its first-order approximation (0.990 against 0.990 05 at
+    ``alpha = tau / (tau + dt)`` is its first-order approximation (0.99010 against 0.99005 at
     ``dt = 1 ms``, ``tau = 0.1 s``, but 0.5 against 0.37 at ``dt = tau``).
 
     With a perfect rate and angle the estimate is exact after the start: a ramp (a constant

@@ -294,9 +294,11 @@ class SmithPredictor:
         float
             The command [command units].
         """
-        setpoint = _validate.real("setpoint", setpoint)
-        measurement = _validate.real("measurement", measurement)
-        dt = _validate.real("dt", dt)
+        if setpoint.__class__ is not float or measurement.__class__ is not float:
+            setpoint = _validate.real("setpoint", setpoint)
+            measurement = _validate.real("measurement", measurement)
+        if dt.__class__ is not float:
+            dt = _validate.real("dt", dt)
         if not (dt > 0.0) or dt - dt != 0.0:
             return self._fault(FAULT_DT)
         bad = setpoint - setpoint != 0.0 or measurement - measurement != 0.0

@@ -325,3 +325,22 @@ def test_the_guides_step_and_load_figures() -> None:
             round(float(t[outside[-1] + 1]), 1),  # from the step
         )
     assert figures == {"simc": (0.725, 4.1, 6.0), "best": (0.685, 1.0, 3.2)}
+
+
+def test_steps_shorter_than_the_sized_dt_are_exact_again_at_steady_state() -> None:
+    # the delay line holds ceil(delay / dt) + 2 commands: at a quarter of that dt it is short of
+    # the delay, the oldest command standing in for older ones; once the command has been
+    # constant for the delay, the delayed model is exact again
+    k, tau, delay, dt = 1.5, 0.5, 0.3, 0.01
+    smith = SmithPredictor(PID(1.0, 3.0, output_limits=(-1.0, 1.0)), k, tau, delay, dt)
+    short = dt / 4.0
+    steps = 0
+    for i in range(8000):
+        measurement = math.sin(0.05 * i) if i < 400 else 0.0
+        setpoint = 0.0 if i < 400 else 10.0  # saturates: the command is then constant at 1.0
+        u = smith.update(setpoint, measurement, short)
+        steps += 1
+    assert u == 1.0
+    assert smith.model_output == pytest.approx(k, abs=1e-12)
+    assert smith.delayed_model_output == pytest.approx(k, abs=1e-9)
+    assert smith.history_size == 32 and steps * short > 400 * short + delay + 5 * tau

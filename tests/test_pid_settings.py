@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from robustpid import PID, wrap_angle
+from robustpid import PID, GainSchedule, wrap_angle
 from robustpid._law import CFG_FIELDS, FLAGS
 from robustpid.pid import _FIELDS, _Setting, _Settings
 
@@ -46,6 +46,9 @@ EXAMPLES: dict[str, dict[str, Any]] = {
     "dt_limits": {"dt_policy": "clamped", "dt_limits": (0.001, 0.02)},
     "max_dt": {"max_dt": 0.5},
     "starting_output": {"starting_output": 0.2},
+    "deadband": {"deadband": 0.05},
+    "direction": {"direction": "reverse"},
+    "schedule": {"schedule": GainSchedule([0.0, 1.0], kp=[1.0, 2.0], ki=0.5)},
     "clock": {"clock": fake_clock},
 }
 
@@ -128,7 +131,8 @@ def test_every_option_is_in_the_repr_and_round_trips(name: str) -> None:
     pid = PID(**{**BASE, **EXAMPLES[name]})
     text = repr(pid)
     assert f"{name}=" in text
-    again = eval(text, {"PID": PID, "wrap_angle": wrap_angle, "fake_clock": fake_clock})
+    names = {"PID": PID, "GainSchedule": GainSchedule, "wrap_angle": wrap_angle}
+    again = eval(text, {**names, "fake_clock": fake_clock})
     assert again._current() == pid._current()
     assert repr(again) == text
 

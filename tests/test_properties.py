@@ -54,6 +54,10 @@ def configs(draw: st.DrawFn) -> dict[str, Any]:
         cfg["error_map"] = wrap_angle
     if draw(st.booleans()):
         cfg["max_dt"] = draw(st.floats(min_value=0.005, max_value=0.05))
+    if draw(st.booleans()):
+        cfg["deadband"] = draw(st.floats(min_value=0.0, max_value=1.0))
+    if draw(st.booleans()):
+        cfg["direction"] = "reverse"
     policy = draw(st.sampled_from(["measured", "nominal", "clamped"]))
     # (max_dt below nominal_dt or the dt_limits maximum is refused: a normal tick would stall)
     top = cfg.get("max_dt", 0.05)
@@ -159,7 +163,20 @@ def test_one_bad_sample_changes_nothing(cfg: dict[str, Any], seq: list, bad: flo
     assert hit.fault_count == 1
 
 
-FEATURES = ["emap", "weight", "derr", "filter", "slew", "stall", "ilim", "manual", "hold", "seed"]
+FEATURES = [
+    "emap",
+    "weight",
+    "derr",
+    "filter",
+    "slew",
+    "stall",
+    "ilim",
+    "deadband",
+    "reverse",
+    "manual",
+    "hold",
+    "seed",
+]
 STRATEGIES = {None: "none", "clamp": "clamp", "cond": "conditional", "back": "back_calculation"}
 # samples (setpoint, measurement, dt, measurement_rate): a stall (dt > max_dt), a measured rate,
 # saturation both ways; a track() report after the second
@@ -188,6 +205,8 @@ def _pid_with(feats: frozenset[str]) -> PID:
         "max_dt": 0.05 if "stall" in feats else None,
         "integral_limits": (-0.8, 0.8) if "ilim" in feats else (None, None),
         "starting_output": 0.3 if "seed" in feats else None,
+        "deadband": 0.15 if "deadband" in feats else 0.0,
+        "direction": "reverse" if "reverse" in feats else "direct",
     }
     if "nominal" in feats:
         kw.update(dt_policy="nominal", nominal_dt=0.01)

@@ -35,8 +35,12 @@ class TwinPID:
         dt_limits: tuple[float, float] | None = None,
         max_dt: float | None = None,
         starting_output: float | None = None,
+        deadband: float = 0.0,
+        direction: str = "direct",
     ) -> None:
         self.kp, self.ki, self.kd, self.b = kp, ki, kd, setpoint_weight
+        self.band = deadband
+        self.reverse = direction == "reverse"
         lo, hi = output_limits
         self.lo = -INF if lo is None else lo
         self.hi = INF if hi is None else hi
@@ -81,6 +85,12 @@ class TwinPID:
         # automatic mode before any sample)
         self.seed: float | None = None if starting_output is None else self.last_out
 
+    def dead(self, e: float) -> float:
+        """The error P and I see: shrunk by the deadband, sign(e) * max(|e| - band, 0)."""
+        if not math.isfinite(e) or self.band == 0.0:
+            return e
+        return math.copysign(max(abs(e) - self.band, 0.0), e)
+
     def reseed(self, command: float, rest: float) -> float:
         """The integral that gives ``command`` with the other terms ``rest``: at an output limit
         the one nearest to zero that holds it there; not finite: none (keep the integral)."""
@@ -110,7 +120,7 @@ class TwinPID:
         if self.prev_y is None:
             self.seed = out
         else:
-            p = self.kp * self.emap(self.b * self.prev_sp - self.prev_y)
+            p = self.kp * self.dead(self.emap(self.b * self.prev_sp - self.prev_y))
             self.integral = self.reseed(out, p + self.kd * self.ds + self.ff_used)
         if self.rate is None:  # with a slew limit the command moves on from where it is
             self.last_out = out
@@ -168,8 +178,9 @@ class TwinPID:
     def retune(self, kp: float, ki: float, kd: float, b: float | None = None) -> None:
         b = self.b if b is None else b
         if self.prev_y is not None and ki != 0.0:
-            old = self.kp * self.emap(self.b * self.prev_sp - self.prev_y) + self.kd * self.ds
-            new = kp * self.emap(b * self.prev_sp - self.prev_y) + kd * self.ds
+            old = self.kp * self.dead(self.emap(self.b * self.prev_sp - self.prev_y))
+            old += self.kd * self.ds
+            new = kp * self.dead(self.emap(b * self.prev_sp - self.prev_y)) + kd * self.ds
             if self.sat == 1:  # held at the upper limit: move only as far as holding it needs
                 seeded = max(self.integral, self.hi - (new + self.ff_used))
             elif self.sat == -1:
@@ -192,6 +203,9 @@ class TwinPID:
             gains, self.pending = self.pending, None
             self.retune(*gains)
         ff = self.ff if ff is None else ff
+        if self.reverse:  # the negated loop, in the same output units
+            sp, y = -sp, -y
+            rate = None if rate is None else -rate
         if not (math.isfinite(dt) and dt > 0):
             self.faults += 1
             return self.last_out
@@ -231,8 +245,8 @@ class TwinPID:
         elif self.policy == "clamped":
             dt = min(max(dt, self.dt_limits[0]), self.dt_limits[1])
 
-        e = self.emap(sp - y)
-        p = self.kp * (e if self.b == 1.0 else self.emap(self.b * sp - y))
+        e = self.dead(self.emap(sp - y))
+        p = self.kp * (e if self.b == 1.0 else self.dead(self.emap(self.b * sp - y)))
 
         raw = None
         if fresh:

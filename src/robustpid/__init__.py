@@ -15,12 +15,14 @@ from robustpid.filters import (
     wrap_angle,
 )
 from robustpid.pid import ANTI_WINDUP_STRATEGIES, DT_POLICIES, PID, PIDComponents
+from robustpid.schedule import GainSchedule
 
 __all__ = [
     "ANTI_WINDUP_STRATEGIES",
     "DT_POLICIES",
     "PID",
     "Cascade",
+    "GainSchedule",
     "Level",
     "LowPass",
     "Notch",

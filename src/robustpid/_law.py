@@ -66,6 +66,8 @@ FAULT_MAP_VALUE = "error_map returned a non-finite value"
 FAULT_OVERFLOW = "command overflows and has no finite bound on that side"
 FAULT_CLOCK = "clock stepped back"
 FAULT_APPLIED = "non-finite applied_output, or too far from the last command"
+FAULT_SCHEDULE = "non-finite schedule_value (the last gains held)"
+FAULT_SCHEDULE_RANGE = "schedule_value beyond the gain schedule's range (the last gains held)"
 
 expm1 = math.expm1
 
@@ -85,6 +87,9 @@ def _template(
     COND: bool,
     BACK: bool,
     ILIM: bool,
+    DEADBAND: bool,
+    REVERSE: bool,
+    SCHED: bool,
     MANUAL: bool,
     HOLD: bool,
     SEED: bool,
@@ -98,9 +103,14 @@ def _template(
         dt: float | None = None,
         measurement_rate: float | None = None,
         feedforward: float | None = None,
+        schedule_value: float | None = None,
     ) -> float:
         if CALL:
             setpoint = self._setpoint
+        # a gain schedule publishes the gains at schedule_value (new gains make the unpack
+        # below re-seed the integral, as a retune does); a bad value holds the last gains
+        if SCHED and schedule_value is not None:
+            self._scheduled(schedule_value)
         # _cfg is None after new gains were published (PID.tunings), and another thread changing
         # a setting may leave this function and _cfg of different configurations for a moment
         # (an unpack of the wrong length, or another KEY): then re-seed, re-select and go on
@@ -124,6 +134,7 @@ def _template(
                 dt_min,
                 dt_max,
                 tt_inv,
+                band,
             ) = self._cfg  # type: ignore[misc]
         except (TypeError, ValueError):
             key = None
@@ -171,14 +182,40 @@ def _template(
         # 0 * inf are NaN), except before a user's error_map, which may not accept them; an
         # error_map that raises (or returns what is not a number) makes the sample a fault
         try:
+            if REVERSE:
+                # reverse action: the law of the negated loop (the state keeps the negated
+                # setpoint and measurement; the command, its limits and FF are as given)
+                setpoint = -setpoint
+                measurement = -measurement
             if EMAP:
                 if setpoint - setpoint or measurement - measurement:
                     return self._fault(FAULT_INPUT)
                 error = emap(setpoint - measurement)
             else:
                 error = setpoint - measurement
+            if DEADBAND:
+                # what P and I see: the error shrunk by the band, continuous at its edges (a
+                # NaN or infinite error stays so: x - x)
+                if error > band:
+                    error -= band
+                elif error < -band:
+                    error += band
+                else:
+                    error -= error
             if WEIGHT:
-                p = kp * (emap(b * setpoint - measurement) if EMAP else b * setpoint - measurement)
+                if DEADBAND:
+                    pe = emap(b * setpoint - measurement) if EMAP else b * setpoint - measurement
+                    if pe > band:
+                        pe -= band
+                    elif pe < -band:
+                        pe += band
+                    else:
+                        pe -= pe
+                    p = kp * pe
+                else:
+                    p = kp * (
+                        emap(b * setpoint - measurement) if EMAP else b * setpoint - measurement
+                    )
                 # (weighted, P does not carry the error: an error that is not finite is caught
                 # here)
                 if error - error:
@@ -196,7 +233,7 @@ def _template(
             if measurement_rate is not None:
                 if not isinstance(measurement_rate, float):
                     measurement_rate = self._number("measurement_rate", measurement_rate)
-                raw = -measurement_rate
+                raw = measurement_rate if REVERSE else -measurement_rate
                 if FILTER and prev_meas is None:
                     ds = raw
                 if DERR and prev_meas is not None:
@@ -503,6 +540,12 @@ def _specialised_tree(feats: frozenset[str]) -> tuple[ast.FunctionDef, tuple[str
     args.args = [ast.arg(a.arg) for a in args.args]  # without annotations
     if flags["CALL"]:
         del args.args[1]  # the call form reads the stored setpoint instead
+    if not flags["SCHED"]:
+        # without a schedule the law has no schedule_value (the last parameter): not even its
+        # default costs an update anything
+        assert args.args[-1].arg == "schedule_value"
+        del args.args[-1]
+        args.defaults = args.defaults[:-1]
     tree.args = args
     tree.returns = None
     # unpack only the settings that are read

@@ -36,10 +36,13 @@ from robustpid._law import FAULT_MAP_VALUE as FAULT_MAP_VALUE
 from robustpid._law import FAULT_NONE as FAULT_NONE
 from robustpid._law import FAULT_OVERFLOW as FAULT_OVERFLOW
 from robustpid._law import FAULT_RATE as FAULT_RATE
+from robustpid._law import FAULT_SCHEDULE as FAULT_SCHEDULE
+from robustpid._law import FAULT_SCHEDULE_RANGE as FAULT_SCHEDULE_RANGE
 from robustpid._law import FAULT_STEP as FAULT_STEP
 from robustpid._law import install, plain_class
+from robustpid.schedule import GainSchedule
 
-__all__ = ["ANTI_WINDUP_STRATEGIES", "DT_POLICIES", "PID", "PIDComponents"]
+__all__ = ["ANTI_WINDUP_STRATEGIES", "DIRECTIONS", "DT_POLICIES", "PID", "PIDComponents"]
 
 _INF = math.inf
 _FIRST_CLOCKED_DT = 1e-9  # [s]
@@ -50,6 +53,8 @@ _TWO_PI = 2.0 * math.pi
 ANTI_WINDUP_STRATEGIES = ("none", "clamp", "conditional", "back_calculation")
 #: Names accepted by ``PID(dt_policy=...)``.
 DT_POLICIES = ("measured", "nominal", "clamped")
+#: Names accepted by ``PID(direction=...)``.
+DIRECTIONS = ("direct", "reverse")
 _DERIVATIVE_ON = ("measurement", "error")
 
 
@@ -84,11 +89,40 @@ _new_tuple = tuple.__new__  # builds a NamedTuple without its Python-level __new
 # the one validation layer (robustpid._validate), under the names this module has always used
 _real = _validate.real
 _finite = _validate.finite
-_gain = _validate.nonnegative
 _positive = _validate.positive
 _optional_positive = _validate.optional_positive
 _limits = _validate.limits
 _flag = _validate.flag
+
+
+def _gain(name: str, value: object) -> float:
+    # a gain: finite and >= 0; a negative one is refused with the way to a reverse-acting loop
+    v = _finite(name, value)
+    if v < 0.0:
+        raise ValueError(
+            f"{name} must be >= 0, got {v!r} (for a loop designed with negative gains, give "
+            'their magnitudes and direction="reverse")'
+        )
+    return v
+
+
+def _deadband(name: str, value: object) -> float:
+    return _validate.nonnegative(name, value)
+
+
+def _optional_schedule(name: str, value: object) -> GainSchedule | None:
+    if value is None or isinstance(value, GainSchedule):
+        return value
+    raise TypeError(f"{name} must be a robustpid.GainSchedule or None, got {value!r}")
+
+
+def _deadbanded(e: float, band: float) -> float:
+    # the error P and I see with a deadband (the law's lines, for the paths off the hot one)
+    if e > band:
+        return e - band
+    if e < -band:
+        return e + band
+    return e - e
 
 
 def _bounds(limits: tuple[float | None, float | None]) -> tuple[float, float]:
@@ -269,6 +303,31 @@ class _Settings:
             settable=False,
         ),
     )
+    deadband: float = field(
+        default=0.0,
+        metadata=_rule(
+            _deadband,
+            "The error's deadband [measurement units]: P and I see "
+            "``sign(e) * max(|e| - deadband, 0)``.",
+            settable=False,
+        ),
+    )
+    direction: str = field(
+        default="direct",
+        metadata=_rule(
+            _one_of(DIRECTIONS),
+            '``"direct"`` or ``"reverse"`` (the command of the negated loop, same limits).',
+            settable=False,
+        ),
+    )
+    schedule: GainSchedule | None = field(
+        default=None,
+        metadata=_rule(
+            _optional_schedule,
+            "The gain schedule read by ``update(..., schedule_value=x)``, or ``None``.",
+            settable=False,
+        ),
+    )
     clock: Callable[[], float] = field(
         default=time.monotonic,
         metadata=_rule(
@@ -356,6 +415,12 @@ class _Settings:
             feats.add(_AW_FEATURES[self.anti_windup])
         if self.integral_limits != (None, None):
             feats.add("ilim")
+        if self.deadband > 0.0:
+            feats.add("deadband")
+        if self.direction == "reverse":
+            feats.add("reverse")
+        if self.schedule is not None:
+            feats.add("sched")
         return frozenset(feats)
 
     def law_settings(self, gains: _Gains | None = None) -> dict[str, Any]:
@@ -389,6 +454,7 @@ class _Settings:
             "dt_min": dt_min,
             "dt_max": dt_max,
             "tt_inv": self.tracking_inverse(kp, ki, kd),
+            "band": self.deadband,
         }
 
     def tracking_inverse(self, kp: float, ki: float, kd: float) -> float:
@@ -560,6 +626,36 @@ class PID:
         zero instead of cancelling them. ``None`` (default): the integral starts at zero and the
         initial command (returned for a faulty first sample, and the slew limiter's start) is
         the feed-forward.
+    deadband : float
+        A deadband on the error [measurement units], >= 0 (default 0: none). P and I see the
+        error shrunk by it, ``sign(e) * max(|e| - deadband, 0)``: zero inside the band, so the
+        integral does not drift there, and continuous at its edges, so the command does not
+        jump when the error leaves it. With ``setpoint_weight`` the weighted error of P is
+        shrunk alike; with ``error_map`` the band applies to the mapped error. D does not see
+        the band: it differentiates the measurement (or the raw error) as without it, so it
+        still damps motion inside the band. Fixed at construction.
+    direction : {"direct", "reverse"}
+        ``"direct"`` (default): the command rises when the measurement falls below the
+        setpoint. ``"reverse"``: a reverse-acting loop (a cooler, a valve that opens to lower
+        the level, a loop designed with negative gains): the command is that of the negated
+        loop, P, I and D each of the opposite sign, with the gains given as magnitudes
+        (>= 0). Everything in output units is as given, not negated: ``output_limits`` stay
+        the actuator's limits, the feed-forward, ``starting_output``, the manual command and
+        the reports of :meth:`set_saturation` and :meth:`track` keep their meaning, so
+        anti-windup works as for a direct loop. ``PID(kp, ki, kd, direction="reverse",
+        output_limits=(lo, hi), feedforward=f)`` returns exactly ``-u``, where ``u`` is what
+        ``PID(kp, ki, kd, output_limits=(-hi, -lo), feedforward=-f)`` returns for the same
+        inputs. Negative gains are refused (their error message says so), so the sign of a
+        loop is never decided by a retune. Fixed at construction.
+    schedule : GainSchedule or None
+        A gain schedule (:class:`robustpid.GainSchedule`): ``update(..., schedule_value=x)``
+        then runs with the gains the table gives at ``x``, changed without a bump (the integral
+        is re-seeded as for :attr:`tunings`). A ``schedule_value`` that is not finite, or that
+        lies beyond the table's range by more than its tolerance, holds the last gains and
+        counts a fault (``FAULT_SCHEDULE``, ``FAULT_SCHEDULE_RANGE`` in :attr:`last_fault`);
+        the command is still computed, with the held gains. Without a schedule the update has
+        no ``schedule_value`` parameter at all (its law is compiled without it): passing one is
+        a ``TypeError``. Fixed at construction.
     clock : callable
         A monotonic clock in seconds, read only by ``update(..., dt=None)`` (default
         :func:`time.monotonic`). Inject a fake one in tests.
@@ -779,6 +875,9 @@ class PID:
     dt_limits = _Setting[tuple[float, float] | None]()
     max_dt = _Setting[float | None]()
     starting_output = _Setting[float | None]()
+    deadband = _Setting[float]()
+    direction = _Setting[str]()
+    schedule = _Setting[GainSchedule | None]()
     clock = _Setting[Callable[[], float]]()
 
     def _fit_integral(self) -> None:
@@ -915,7 +1014,10 @@ class PID:
         self._manual_output = start
         self._prev_meas = None
         self._prev_sp = 0.0
-        self._d_state = 0.0 if rate is None else -rate  # read by the first sample only
+        if rate is None:
+            self._d_state = 0.0  # read by the first sample only
+        else:  # (reverse action keeps the negated measurement, and so its negated rate)
+            self._d_state = rate if self._settings.direction == "reverse" else -rate
         self._alpha_dt = -1.0
         self._alpha = 1.0
         self._last_time = None
@@ -1154,6 +1256,9 @@ class PID:
                 e = emap(e)
             except Exception:  # it took this value when the sample was accepted
                 return math.nan, d
+        band = self._settings.deadband
+        if band:
+            e = _deadbanded(e, band)
         return kp * e, d
 
     def _reseed(self, command: float, rest: float) -> float:
@@ -1261,6 +1366,25 @@ class PID:
             self._last_time = now
         return out
 
+    def _scheduled(self, value: float) -> None:
+        # update(..., schedule_value=value) with a gain schedule: publish the gains at ``value``
+        # (the next unpack re-seeds the integral, as a retune does), or hold the last ones and
+        # count a fault for a value that is not finite or beyond the table's tolerance
+        if value.__class__ is not float:
+            value = _real("schedule_value", value)
+        schedule = self._settings.schedule
+        assert schedule is not None  # (only a scheduled law calls this)
+        gains = schedule.lookup(value)
+        if gains is None:
+            self.fault_count += 1
+            self.last_fault = FAULT_SCHEDULE if value - value else FAULT_SCHEDULE_RANGE
+            return
+        kp, ki, kd, b = gains
+        target = self._target
+        new = (kp, ki, kd, target[3] if b is None else b)
+        if new != target:
+            self._publish(new)
+
     def _retune(self) -> None:
         new = self._target
         kp0, _, kd0, b0 = self._gains
@@ -1281,6 +1405,10 @@ class PID:
                     e1 = emap(e1)
             except Exception:
                 e1 = math.nan  # no seed: the retune takes the step
+            band = self._settings.deadband
+            if band:
+                e0 = _deadbanded(e0, band)
+                e1 = _deadbanded(e1, band)
             sat = self._sat
             if sat == 1 or sat == -1:
                 # the command was held at an output limit: no bump as long as it stays held, so
@@ -1302,6 +1430,7 @@ class PID:
         dt: float | None = None,
         measurement_rate: float | None = None,
         feedforward: float | None = None,
+        schedule_value: float | None = None,
     ) -> float:
         """``update(self.setpoint, measurement, dt, ...)``: simple-pid's call form.
 
@@ -1309,6 +1438,15 @@ class PID:
         assigned); :meth:`update` is the explicit form with the setpoint as its first argument.
         It costs the same as :meth:`update` (the same law, compiled in this form).
         """
+        if schedule_value is not None:
+            return self.update(
+                self._setpoint,
+                measurement,
+                dt,
+                measurement_rate=measurement_rate,
+                feedforward=feedforward,
+                schedule_value=schedule_value,
+            )
         return self.update(
             self._setpoint,
             measurement,
@@ -1324,6 +1462,7 @@ class PID:
         dt: float | None = None,
         measurement_rate: float | None = None,
         feedforward: float | None = None,
+        schedule_value: float | None = None,
     ) -> float:
         """Compute the command for one control step.
 
@@ -1341,6 +1480,11 @@ class PID:
             loop), used for D instead of differencing the measurement.
         feedforward : float or None
             Replaces the constant ``feedforward`` for this call [output units].
+        schedule_value : float or None
+            The scheduling variable now, for a controller with a ``schedule`` (only: without one
+            the parameter does not exist): the gains become the table's at this value, without
+            a bump; a value that is not finite or beyond the table's tolerance holds the last
+            gains and counts a fault. ``None``: the gains stay as they are.
 
         Returns
         -------
@@ -1361,6 +1505,15 @@ class PID:
         # Every instance runs a version of this law compiled for its own configuration (see
         # robustpid._law.install); this entry is reached only through super() from a subclass
         # that overrides update.
+        if schedule_value is not None:
+            return self._law(
+                setpoint,
+                measurement,
+                dt,
+                measurement_rate=measurement_rate,
+                feedforward=feedforward,
+                schedule_value=schedule_value,
+            )
         return self._law(
             setpoint, measurement, dt, measurement_rate=measurement_rate, feedforward=feedforward
         )
@@ -1372,10 +1525,20 @@ class PID:
         dt: float | None = None,
         measurement_rate: float | None = None,
         feedforward: float | None = None,
+        schedule_value: float | None = None,
     ) -> float:
         # replaced by the compiled law on every specialised class; reached only by an object
         # whose class was never specialised (e.g. built by __new__): select it, then run it
         self._compile()
+        if schedule_value is not None:
+            return self._law(
+                setpoint,
+                measurement,
+                dt,
+                measurement_rate=measurement_rate,
+                feedforward=feedforward,
+                schedule_value=schedule_value,
+            )
         return self._law(
             setpoint, measurement, dt, measurement_rate=measurement_rate, feedforward=feedforward
         )

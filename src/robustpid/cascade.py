@@ -17,6 +17,7 @@ from robustpid import _validate
 from robustpid._law import FAULT_DT, FAULT_NONE
 from robustpid._validate import flag, integer, positive, real
 from robustpid.pid import PID
+from robustpid.schedule import GainSchedule
 
 __all__ = ["Cascade", "Level"]
 
@@ -55,9 +56,15 @@ class Level:
         Reverse acting: the command must move against the measurement (a cart must run under a
         falling pole, so its position loop asks for a tilt of the opposite sign). The PID then
         sees the negated setpoint, measurement and rate.
+    schedule : GainSchedule or None
+        A gain schedule for the level's PID (see ``PID(schedule=...)``): the cascade's
+        ``update(..., schedule_value=x)`` then gives ``x`` to it at each of the level's ticks.
+        The level installs it on its PID (which must not have one of its own already); a PID
+        built with a schedule is scheduled the same way without it. ``None`` (default): the
+        PID's own (none, mostly).
 
-    ``name``, ``pid``, ``rate_hz`` and ``reverse`` are read-only: the cascade derives its
-    schedule from them when it is built.
+    ``name``, ``pid``, ``rate_hz``, ``reverse`` and ``schedule`` are read-only: the cascade
+    derives its timing from them when it is built.
 
     Attributes
     ----------
@@ -76,13 +83,22 @@ class Level:
         "_pid",
         "_rate_hz",
         "_reverse",
+        "_scheduled",
         "measurement",
         "output",
         "setpoint",
         "ticks",
     )
 
-    def __init__(self, name: str, pid: PID, rate_hz: float, *, reverse: bool = False) -> None:
+    def __init__(
+        self,
+        name: str,
+        pid: PID,
+        rate_hz: float,
+        *,
+        reverse: bool = False,
+        schedule: GainSchedule | None = None,
+    ) -> None:
         _validate.name("level name", name)
         if not isinstance(pid, PID):
             raise TypeError(
@@ -90,6 +106,19 @@ class Level:
             )
         self._rate_hz = positive(f"level {name!r}: rate_hz", rate_hz)
         self._reverse = flag(f"level {name!r}: reverse", reverse)
+        if schedule is not None:
+            if not isinstance(schedule, GainSchedule):
+                raise TypeError(
+                    f"level {name!r}: schedule must be a robustpid.GainSchedule or None, got "
+                    f"{schedule!r}"
+                )
+            if pid.schedule is not None:
+                raise ValueError(
+                    f"level {name!r}: its PID has a schedule already: give the schedule to the "
+                    "level or to its PID, not to both"
+                )
+            pid._configure(schedule=schedule)
+        self._scheduled = pid.schedule is not None
         self._name = name
         self._pid = pid
         self._divider = 1
@@ -115,6 +144,11 @@ class Level:
     def reverse(self) -> bool:
         """Whether the level is reverse acting."""
         return self._reverse
+
+    @property
+    def schedule(self) -> GainSchedule | None:
+        """The gain schedule of the level's PID, or ``None``."""
+        return self._pid.schedule
 
     def _clear(self) -> None:
         # the level's own state, as new (its PID is reset by its owner)
@@ -248,6 +282,8 @@ class Cascade:
         measurements: Sequence[float],
         rates: Sequence[float | None] | None = None,
         dt: float | None = None,
+        *,
+        schedule_value: float | Sequence[float | None] | None = None,
     ) -> float:
         """Run one tick of the fastest level, and every slower level that is due.
 
@@ -263,6 +299,11 @@ class Cascade:
         dt : float or None
             Time since the previous tick [s]; ``None`` uses the nominal fast period. A slower
             level integrates the sum of the ``dt`` since its own last tick.
+        schedule_value : float or sequence of (float or None) or None
+            The scheduling variable for the levels with a gain schedule (see :class:`Level`),
+            given to each at its tick: one number for all of them, or one entry per level
+            (``None`` where a level's gains stay; an entry for a level without a schedule is
+            ignored). ``None`` (default): every level keeps its gains.
 
         Returns
         -------
@@ -295,6 +336,20 @@ class Cascade:
             raise ValueError(f"measurements needs one value per level ({n}), got {n_m}")
         if n_r != n:
             raise ValueError(f"rates needs one entry (a rate or None) per level ({n}), got {n_r}")
+        per_level = False
+        if schedule_value is not None and not isinstance(schedule_value, int | float):
+            try:
+                n_s = len(schedule_value)
+            except TypeError:
+                raise TypeError(
+                    "schedule_value must be a number or a sequence (one entry per level), got "
+                    f"{schedule_value!r}"
+                ) from None
+            if n_s != n:
+                raise ValueError(
+                    f"schedule_value needs one entry (a number or None) per level ({n}), got {n_s}"
+                )
+            per_level = True
         if dt is None:
             step = self._dt_fast
         elif dt.__class__ is float and 0.0 < dt < _INF:  # the common case, at no call's cost
@@ -315,7 +370,17 @@ class Cascade:
                 m = measurements[i]
                 r = None if rates is None else rates[i]
                 pid = lv._pid
-                if lv._reverse:
+                x: float | None = None
+                if schedule_value is not None and lv._scheduled:
+                    x = schedule_value[i] if per_level else schedule_value  # type: ignore[index,assignment]
+                if x is not None:
+                    if lv._reverse:
+                        out = pid.update(
+                            -sp, -m, lv._dt_sum, None if r is None else -r, schedule_value=x
+                        )
+                    else:
+                        out = pid.update(sp, m, lv._dt_sum, r, schedule_value=x)
+                elif lv._reverse:
                     out = pid.update(-sp, -m, lv._dt_sum, None if r is None else -r)
                 else:
                     out = pid.update(sp, m, lv._dt_sum, r)

@@ -193,6 +193,9 @@ _PID_PARAMS = (
     Param("derivative_on", never, ("setpoint", 0, None)),
     Param("dt_policy", never, ("fixed", None, 2)),
     Param("error_map", never, (lambda a, b: a, 5, "wrap", lambda: 0.0)),
+    Param("deadband", nonnegative),
+    Param("direction", never, ("forward", "", 1, None, True)),
+    Param("schedule", never, (5, "table", {0.0: 1.0}, (1.0, 2.0))),
     Param("clock", never, (5, None, "monotonic")),
 )
 

@@ -84,6 +84,10 @@ def batch_configs(draw: st.DrawFn) -> dict[str, Any]:
         cfg["starting_output"] = draw(column(n, moderate))
     if draw(st.booleans()):
         cfg["max_dt"] = draw(column(n, st.floats(min_value=0.005, max_value=0.05)))
+    if draw(st.booleans()):
+        cfg["deadband"] = draw(column(n, st.floats(min_value=0.0, max_value=1.0)))
+    if draw(st.booleans()):
+        cfg["direction"] = "reverse"
     policy = draw(st.sampled_from(["measured", "nominal", "clamped"]))
     top = float(np.min(cfg.get("max_dt", 0.05)))
     if policy == "nominal":
@@ -520,6 +524,32 @@ def test_every_bad_value_of_the_pid_sweep_is_refused_alike(name: str, value: obj
     for m in (0.0, 0.5, 1e300, -1e300, 2.0):
         out = batch.update(1.0, np.array([m, -m]), 0.01)
         assert np.all(np.isfinite(out)), out
+
+
+def test_a_schedule_is_refused_with_the_way_to_schedule_a_batch() -> None:
+    from robustpid import GainSchedule
+
+    with pytest.raises(ValueError, match=r"no gain schedule.*batch\.tunings"):
+        BatchPID(1.0, n=2, schedule=GainSchedule([0.0, 1.0], kp=1.0))  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="schedule must be"):
+        BatchPID(1.0, n=2, schedule=[1.0])  # type: ignore[arg-type]
+
+
+def test_deadband_and_direction_rows_match_the_scalar_pids() -> None:
+    # (one deadband per row, reverse action shared) a deterministic case beside the hypothesis one
+    bands = np.array([0.0, 0.1, 0.5])
+    batch = BatchPID(2.0, 1.0, 0.05, deadband=bands, direction="reverse", output_limits=(-1, 2))
+    pids = [
+        PID(2.0, 1.0, 0.05, deadband=b, direction="reverse", output_limits=(-1, 2))
+        for b in bands.tolist()
+    ]
+    for k in range(200):
+        y = math.sin(0.05 * k)
+        ys = [y, y + 0.01, y - 0.02]
+        out = batch.update(0.2, np.array(ys), 0.01)
+        want = [p.update(0.2, yi, 0.01) for p, yi in zip(pids, ys, strict=True)]
+        assert out.tolist() == want
+    assert batch.integral.tolist() == [p.integral for p in pids]
 
 
 def test_clock_is_not_a_batch_keyword() -> None:

@@ -23,7 +23,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from robustpid import _validate
+from robustpid import GainSchedule, _validate
 from robustpid.filters import wrap_angle
 from robustpid.pid import (
     FAULT_APPLIED,
@@ -78,9 +78,10 @@ _NUMBERS = (
     "nominal_dt",
     "max_dt",
     "starting_output",
+    "deadband",
 )
 _PAIRS = ("output_limits", "integral_limits", "dt_limits")
-_CHOICES = ("anti_windup", "derivative_on", "dt_policy")
+_CHOICES = ("anti_windup", "derivative_on", "dt_policy", "direction")
 # the settings that may be assigned after construction (as on PID)
 _SETTABLE = (
     "output_limits",
@@ -189,14 +190,16 @@ def _option(name: str) -> Any:
 class BatchPID:
     r"""N discrete PID controllers advanced together, each row the law of :class:`robustpid.PID`.
 
-    Every keyword is :class:`robustpid.PID`'s (see there for what each does), except ``clock``:
-    a batch is always given its ``dt``. Each numeric setting is a scalar (the same for every
+    Every keyword is :class:`robustpid.PID`'s (see there for what each does), except ``clock``
+    (a batch is always given its ``dt``) and ``schedule``, which is refused: a batch has no
+    gain schedule (assign each row's gains, :attr:`tunings`, as its variable changes; the
+    re-seed is the same). Each numeric setting is a scalar (the same for every
     row) or an array of shape ``(n,)``; each bound of a pair (``output_limits``,
     ``integral_limits``, ``dt_limits``) likewise, with ``None`` (or an infinite bound) for
     unbounded. An optional setting (``derivative_cutoff_hz``, ``output_rate_limit``,
     ``tracking_time``, ``nominal_dt``, ``max_dt``, ``starting_output``) is ``None`` for every
     row or a number for every row. The strings (``anti_windup``, ``derivative_on``,
-    ``dt_policy``) and ``error_map`` are shared by all rows.
+    ``dt_policy``, ``direction``) and ``error_map`` are shared by all rows.
 
     Parameters
     ----------
@@ -239,6 +242,14 @@ class BatchPID:
         The longest ``dt`` that is not a stalled loop [s].
     starting_output : float, array_like or None
         The command each row starts from (bumpless start), or ``None``.
+    deadband : float or array_like
+        The error's deadband [measurement units], >= 0: P and I see
+        ``sign(e) * max(|e| - deadband, 0)``, D does not (as ``PID(deadband=...)``).
+    direction : {"direct", "reverse"}
+        ``"reverse"``: every row is reverse acting, the command of the negated loop with the
+        output limits, feed-forward and reports as given (as ``PID(direction=...)``).
+    schedule : None
+        Refused unless ``None``: a batch has no gain schedule.
 
     Notes
     -----
@@ -313,7 +324,20 @@ class BatchPID:
         dt_limits: Any = None,
         max_dt: Any = None,
         starting_output: Any = None,
+        deadband: Any = 0.0,
+        direction: str = "direct",
+        schedule: None = None,
     ) -> None:
+        if schedule is not None:
+            if not isinstance(schedule, GainSchedule):
+                raise TypeError(
+                    f"schedule must be a robustpid.GainSchedule or None, got {schedule!r}"
+                )
+            raise ValueError(
+                "BatchPID takes no gain schedule (schedule=None only): assign each row's gains "
+                "(batch.tunings = (kp, ki, kd), arrays of n) as the scheduling variable changes; "
+                "the integral is re-seeded as on any retune"
+            )
         options: dict[str, Any] = {
             "kp": kp,
             "ki": ki,
@@ -334,6 +358,8 @@ class BatchPID:
             "dt_limits": dt_limits,
             "max_dt": max_dt,
             "starting_output": starting_output,
+            "deadband": deadband,
+            "direction": direction,
         }
         self._n = self._size(n, options)
         self._shape = (self._n,)
@@ -507,6 +533,10 @@ class BatchPID:
         emap = o["error_map"]
         self._emap: Callable[[Any], Any] | None = _wrap if emap is wrap_angle else emap
         self._EMAP = emap is not None
+        band = o["deadband"]
+        self._DEADBAND = bool(np.any(band > 0.0))
+        self._band_c = c(band)
+        self._REVERSE = o["direction"] == "reverse"
         self._features_from_gains()
 
     def _features_from_gains(self) -> None:
@@ -683,6 +713,9 @@ class BatchPID:
                     e1 = np.asarray(self._emap(e1), dtype=float)
                 except Exception:
                     e1 = np.full(self._n, math.nan)
+            if self._DEADBAND:
+                e0 = self._deadbanded(e0)
+                e1 = self._deadbanded(e1)
             sat = self._sat_now()
             integral = self._integral
             rest = kp1 * e1 + kd1 * ds + self._ff_used
@@ -743,7 +776,10 @@ class BatchPID:
         self._prev_meas = np.zeros(n)
         self._has_prev = np.zeros(n, dtype=bool)
         self._prev_sp = np.zeros(n)
-        self._d_state = np.zeros(n) if rate is None else -rate
+        if rate is None:
+            self._d_state = np.zeros(n)
+        else:  # (reverse action keeps the negated measurement, and so its negated rate)
+            self._d_state = rate.copy() if self._REVERSE else -rate
         self._ff_used = ff.copy()
         self._sat = np.zeros(n, dtype=np.int8)
         self._sat_pending: Any = None
@@ -809,6 +845,8 @@ class BatchPID:
                     e = np.asarray(self._emap(e), dtype=float)
                 except Exception:
                     e = np.full(self._n, math.nan)
+            if self._DEADBAND:
+                e = self._deadbanded(e)
             p = np.where(self._has_prev, kp * e, 0.0)
         return p, d
 
@@ -1149,6 +1187,12 @@ class BatchPID:
             else:
                 dt = np.minimum(np.maximum(dt, lo_dt), hi_dt)
 
+        if self._REVERSE:
+            # the law of the negated loop (the state keeps the negated setpoint and measurement)
+            sp = -sp
+            m = -m
+            if rate is not None:
+                rate = -rate
         kp, ki, kd, b = self._kp_c, self._ki_c, self._kd_c, self._b_c
         emap = self._emap
         prev_m = self._prev_meas
@@ -1161,10 +1205,16 @@ class BatchPID:
                 error = self._mapped(sp - m)
             else:
                 error = sp - m
+            if self._DEADBAND:
+                error = self._deadbanded(error)
             check = None  # an array whose non-finite entries are faults (the weighted error)
             if self._WEIGHT:
                 w = b * sp - m
-                p = kp * (self._mapped(w) if emap is not None else w)
+                if emap is not None:
+                    w = self._mapped(w)
+                if self._DEADBAND:
+                    w = self._deadbanded(w)
+                p = kp * w
                 check = error
             else:
                 p = kp * error
@@ -1307,6 +1357,13 @@ class BatchPID:
             code, finite, sp, m, rate, ff, error, ds, integral, unsat, out, sat, gap, lo, hi,
             has_prev, stalled,
         )  # fmt: skip
+
+    def _deadbanded(self, e: Any) -> Any:
+        # what P and I see with a deadband, as the scalar law's three branches (x - x keeps a
+        # NaN or an infinity inside the band)
+        band = self._band_c
+        r = np.where(e > band, e - band, np.where(e < -band, e + band, e - e))
+        return float(r) if r.ndim == 0 else r
 
     def _not_finite(self, x: Any) -> float:
         # 0.0 if every entry of x is finite, else NaN (a dot product with zeros: one call, and

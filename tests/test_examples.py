@@ -36,7 +36,7 @@ def number(pattern: str, text: str) -> float:
 
 
 def test_every_example_is_tested() -> None:
-    tested = {"cascade.py", "realtime_loop.py", "simulation.py"}
+    tested = {"cascade.py", "gain_schedule.py", "realtime_loop.py", "simulation.py"}
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -61,3 +61,13 @@ def test_the_simulation_shows_the_windup_the_clamp_prevents() -> None:
     none = number(r"none\s+([-\d.]+)", out)
     clamp = number(r"clamp\s+([-\d.]+)", out)
     assert none > 0.2 and clamp < none / 2
+
+
+def test_the_scheduled_gains_overshoot_less_late_in_the_flight_and_ride_out_bad_readings() -> None:
+    out = run_example("gain_schedule.py", "--seconds", "20")
+    fixed = number(r"fixed gains: +overshoot ([\d.]+) %", out)
+    scheduled = number(r"scheduled gains: +overshoot ([\d.]+) %", out)
+    assert scheduled < fixed
+    assert number(r"held the gains: (\d+) faults", out) == 2
+    # the gains at the end are the design's over the thrust left (1 - 0.3 at the end)
+    assert number(r"kp=([\d.]+)", out) == pytest.approx(0.027 * 16.0 / 0.7, rel=0.05)

@@ -83,11 +83,12 @@ class GainSchedule:
     (2.0, 1.0, 0.0, None)
     """
 
-    breakpoints: tuple[float, ...]
-    kp: tuple[float, ...] = field(kw_only=True)
-    ki: tuple[float, ...] | float | None = field(default=None, kw_only=True)
-    kd: tuple[float, ...] | float | None = field(default=None, kw_only=True)
-    setpoint_weight: tuple[float, ...] | float | None = field(default=None, kw_only=True)
+    # (each is stored as a tuple of floats, checked; the tolerance as a float)
+    breakpoints: Sequence[float]
+    kp: Sequence[float] | float = field(kw_only=True)
+    ki: Sequence[float] | float | None = field(default=None, kw_only=True)
+    kd: Sequence[float] | float | None = field(default=None, kw_only=True)
+    setpoint_weight: Sequence[float] | float | None = field(default=None, kw_only=True)
     tolerance: float | None = field(default=None, kw_only=True)
 
     def __post_init__(self) -> None:
@@ -153,14 +154,14 @@ class GainSchedule:
             The scheduling variable [the variable's units].
         """
         xs = self.breakpoints
-        tol: float = self.tolerance  # type: ignore[assignment]
+        tol: float = self.tolerance  # type: ignore[assignment]  # (a float once checked)
         if not (xs[0] - tol <= value <= xs[-1] + tol):  # (NaN fails both)
             return None
         return self._interpolated(value)
 
     def _interpolated(self, x: float) -> _Gains:
         xs = self.breakpoints
-        kp: tuple[float, ...] = self.kp
+        kp: tuple[float, ...] = self.kp  # type: ignore[assignment]  # (tuples once checked)
         ki: tuple[float, ...] = self.ki  # type: ignore[assignment]
         kd: tuple[float, ...] = self.kd  # type: ignore[assignment]
         b: tuple[float, ...] | None = self.setpoint_weight  # type: ignore[assignment]

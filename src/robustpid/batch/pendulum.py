@@ -133,7 +133,7 @@ class _Loop:
         raise NotImplementedError
 
 
-_SHARED = ("anti_windup", "derivative_on", "dt_policy", "error_map")
+_SHARED = ("anti_windup", "derivative_on", "dt_policy", "direction", "error_map")
 _PAIRS = ("output_limits", "integral_limits", "dt_limits")
 
 

@@ -160,3 +160,13 @@ def test_a_cascade_level_takes_a_schedule() -> None:
         Level("v", PID(1.0, schedule=TABLE), 100.0, schedule=TABLE)
     with pytest.raises(TypeError, match="schedule must be"):
         Level("v", PID(1.0), 100.0, schedule=[1.0])  # type: ignore[arg-type]
+
+
+def test_gains_set_by_hand_last_until_the_next_schedule_value() -> None:
+    pid = PID(1.0, 1.0, 0.0, schedule=TABLE)
+    pid.update(1.0, 0.0, 0.01, schedule_value=0.85)
+    pid.tunings = (5.0, 0.0, 0.0)
+    pid.update(1.0, 0.0, 0.01)  # no value: the hand-set gains run
+    assert pid._gains[:3] == (5.0, 0.0, 0.0)
+    pid.update(1.0, 0.0, 0.01, schedule_value=0.85)  # the same value as before: the table again
+    assert pid.tunings == pytest.approx((2.4, 1.2, 0.1))

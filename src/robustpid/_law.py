@@ -12,7 +12,10 @@ Flags (module-level names in capitals, the parameters of :func:`_template`): ``E
 error_map is set), ``WEIGHT`` (setpoint weight != 1), ``DERR`` (derivative on error), ``FILTER``
 (derivative low-pass), ``SLEW`` (output slew limit), ``STALL`` (max_dt is set), ``NOMINAL`` or
 ``CLAMPED`` (the dt policy), ``AW`` (any anti-windup) and one of ``CLAMP``, ``COND``, ``BACK``,
-``ILIM`` (integral limits), ``MANUAL`` (manual mode), ``HOLD`` (integrator hold), ``SEED`` (the
+``ILIM`` (integral limits), ``DEADBAND`` (a deadband on the error that P and I see), ``REVERSE``
+(reverse action: the law of the negated setpoint and measurement), ``SCHED`` (a gain schedule: the
+law takes a ``schedule_value``, which a law without it does not even have as a parameter),
+``MANUAL`` (manual mode), ``HOLD`` (integrator hold), ``SEED`` (the
 first sample sets the integral so that the command starts where it was asked to), and ``CALL``:
 each configuration is compiled twice, as ``update(setpoint, measurement, dt, ...)`` and as
 ``__call__(measurement, dt, ...)``, which reads the stored setpoint (simple-pid's call form)

@@ -729,6 +729,7 @@ class PID:
         "_sat",
         "_sat_dir",
         "_sat_sticky",
+        "_scheduled_at",
         "_seed",
         "_setpoint",
         "_settings",
@@ -772,6 +773,7 @@ class PID:
     _d_state: float
     _ff_used: float
     _manual_output: float
+    _scheduled_at: float  # the schedule_value the gains were last taken at (NaN: none)
     fault_count: int
     stall_count: int
     last_fault: str
@@ -789,6 +791,7 @@ class PID:
                 str(e).replace(_Settings.__qualname__, type(self).__qualname__)
             ) from None
         self._setpoint = settings.setpoint
+        self._scheduled_at = math.nan
         self._target = self._gains = (
             settings.kp,
             settings.ki,
@@ -916,6 +919,7 @@ class PID:
         # Safe from any thread: one reference store for the gains, then the settings tuple is
         # invalidated, which makes the next update re-seed the integral and pick them up.
         self._target = gains
+        self._scheduled_at = math.nan  # (gains set by hand: the next schedule_value applies)
         self._cfg = None
 
     @property
@@ -1372,6 +1376,8 @@ class PID:
         # count a fault for a value that is not finite or beyond the table's tolerance
         if value.__class__ is not float:
             value = _real("schedule_value", value)
+        if value == self._scheduled_at:  # the same value as last time: the same gains
+            return
         schedule = self._settings.schedule
         assert schedule is not None  # (only a scheduled law calls this)
         gains = schedule.lookup(value)
@@ -1383,7 +1389,9 @@ class PID:
         target = self._target
         new = (kp, ki, kd, target[3] if b is None else b)
         if new != target:
-            self._publish(new)
+            self._target = new
+            self._cfg = None  # the next unpack re-seeds the integral and takes them
+        self._scheduled_at = value
 
     def _retune(self) -> None:
         new = self._target

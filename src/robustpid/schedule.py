@@ -170,10 +170,11 @@ class GainSchedule:
         if x >= xs[-1]:
             return (kp[-1], ki[-1], kd[-1], None if b is None else b[-1])
         j = bisect.bisect_right(xs, x)
-        x0, x1 = xs[j - 1], xs[j]
-        w = (x - x0) / (x1 - x0)
-
-        def at(c: tuple[float, ...]) -> float:
-            return c[j - 1] + w * (c[j] - c[j - 1])
-
-        return (at(kp), at(ki), at(kd), None if b is None else at(b))
+        i = j - 1
+        w = (x - xs[i]) / (xs[j] - xs[i])
+        return (
+            kp[i] + w * (kp[j] - kp[i]),
+            ki[i] + w * (ki[j] - ki[i]),
+            kd[i] + w * (kd[j] - kd[i]),
+            None if b is None else b[i] + w * (b[j] - b[i]),
+        )

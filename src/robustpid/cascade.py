@@ -55,7 +55,8 @@ class Level:
     reverse : bool
         Reverse acting: the command must move against the measurement (a cart must run under a
         falling pole, so its position loop asks for a tilt of the opposite sign). The PID then
-        sees the negated setpoint, measurement and rate.
+        sees the negated setpoint, measurement and rate (the same command as a level whose PID
+        has ``direction="reverse"``; give one or the other, not both).
     schedule : GainSchedule or None
         A gain schedule for the level's PID (see ``PID(schedule=...)``): the cascade's
         ``update(..., schedule_value=x)`` then gives ``x`` to it at each of the level's ticks.

@@ -5,7 +5,8 @@ thrust an actuator still gives per command, an operating point) to the gains ``k
 ``kd`` (and optionally the setpoint weight), interpolated linearly between breakpoints. Attach
 it with ``PID(..., schedule=GainSchedule(...))`` and give the variable with each update,
 ``pid.update(setpoint, measurement, dt, schedule_value=x)``: the controller takes the gains at
-``x`` without a bump (the integral is re-seeded as on any retune, see :attr:`PID.tunings`).
+``x`` without a bump (the integral is re-seeded as on any retune, see
+:attr:`robustpid.PID.tunings`).
 
 Standard library only.
 """

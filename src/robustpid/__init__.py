@@ -15,6 +15,7 @@ from robustpid.filters import (
     wrap_angle,
 )
 from robustpid.pid import ANTI_WINDUP_STRATEGIES, DT_POLICIES, PID, PIDComponents
+from robustpid.schedule import GainSchedule
 from robustpid.smith import SmithPredictor
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "DT_POLICIES",
     "PID",
     "Cascade",
+    "GainSchedule",
     "Level",
     "LowPass",
     "Notch",

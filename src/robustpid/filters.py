@@ -30,6 +30,7 @@ __all__ = [
     "FAULT_NONE",
     "FAULT_OVERFLOW",
     "FAULT_SAMPLE",
+    "DynamicNotch",
     "LowPass",
     "Notch",
     "SlewLimiter",
@@ -703,3 +704,6 @@ class Notch:
 
     def __repr__(self) -> str:
         return f"Notch(center_hz={self._center_hz!r}, bandwidth_hz={self._bandwidth_hz!r})"
+
+
+from robustpid._notch import DynamicNotch  # noqa: E402  (it builds on Notch above)

@@ -13,6 +13,7 @@ from robustpid.plants.linear import LinearPlant
 from robustpid.plants.pendulum import Pendulum, PendulumParams
 from robustpid.plants.planar_quadrotor import PlanarQuadrotor, PlanarQuadrotorParams
 from robustpid.plants.quadrotor import Quadrotor, QuadrotorParams
+from robustpid.plants.vibration import GyroVibration
 
 __all__ = [
     "Altitude",
@@ -21,6 +22,7 @@ __all__ = [
     "CartPoleParams",
     "DCMotor",
     "DCMotorParams",
+    "GyroVibration",
     "LinearPlant",
     "Pendulum",
     "PendulumParams",

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 from robustpid import _validate
 from robustpid.plants.base import Plant, _check_fields, _check_params
+from robustpid.plants.vibration import GyroVibration
 
 __all__ = [
     "ROTOR_POSITIONS",
@@ -244,6 +245,9 @@ class Quadrotor(Plant):
     ----------
     params : QuadrotorParams or None
         Physical parameters; ``None`` for the Crazyflie 2.x.
+    vibration : GyroVibration or None
+        Vibration added to the gyro outputs ``wx``, ``wy``, ``wz`` (rotor-speed-linked lines and
+        broadband noise, :mod:`robustpid.plants.vibration`); ``None`` (default): none.
     """
 
     name = "quadrotor"
@@ -258,9 +262,16 @@ class Quadrotor(Plant):
         "wx", "wy", "wz", "omega1", "omega2", "omega3", "omega4",
     )  # fmt: skip
 
-    def __init__(self, params: QuadrotorParams | None = None) -> None:
+    def __init__(
+        self, params: QuadrotorParams | None = None, vibration: GyroVibration | None = None
+    ) -> None:
         self.params = p = QuadrotorParams() if params is None else params
         _check_params(p, QuadrotorParams, "Quadrotor")
+        if vibration is not None and not isinstance(vibration, GyroVibration):
+            raise TypeError(f"vibration must be a GyroVibration or None, got {vibration!r}")
+        self.vibration = vibration
+        if vibration is not None:
+            vibration.bind(p.hover_rotor_speed, ROTOR_SPIN)
         #: rotors without lag (``motor_tau = 0``): their speeds are the commands, not states
         self.instant_rotors = p.motor_tau == 0.0
         if self.instant_rotors:
@@ -603,8 +614,15 @@ class Quadrotor(Plant):
         roll, pitch, yaw = quaternion_to_euler(x[6], x[7], x[8], x[9])
         if self.instant_rotors:
             top = self.params.omega_max
-            return [*x[0:10], roll, pitch, yaw, *x[10:13], *(min(max(c, 0.0), top) for c in u)]
-        return [*x[0:10], roll, pitch, yaw, *x[10:17]]
+            y = [*x[0:10], roll, pitch, yaw, *x[10:13], *(min(max(c, 0.0), top) for c in u)]
+        else:
+            y = [*x[0:10], roll, pitch, yaw, *x[10:17]]
+        if self.vibration is not None:
+            vx, vy, vz = self.vibration.sample(t, y[16:20])
+            y[13] += vx
+            y[14] += vy
+            y[15] += vz
+        return y
 
     # -- invariants (for tests and diagnostics) ----------------------------------------------
 

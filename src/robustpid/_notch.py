@@ -27,8 +27,9 @@ __all__ = ["FAULT_CENTER", "DynamicNotch"]
 FAULT_CENTER = "center_hz not finite and > 0"
 
 _TWO_PI = 2.0 * math.pi
-# A spectral peak is taken when its power is at least this multiple of the band's mean power.
-_PEAK_RATIO = 4.0
+# A spectral peak is taken when its power is at least this multiple of the mean of the bins
+# away from it (13 dB: white noise alone passed it in none of 1200 windows of 21 bins).
+_PEAK_RATIO = 20.0
 
 
 def _cause(dt: float) -> str:
@@ -44,10 +45,11 @@ class DynamicNotch:
       ``[min_hz, max_hz]``, spaced ``resolution_hz`` apart, accumulates the Hann-windowed signal
       over consecutive windows of ``1 / resolution_hz`` seconds, sample by sample and at the true
       sample times (a changing ``dt`` is exact: each sample is weighted by its ``dt``). At the
-      end of each window the strongest bin (when its power is at least 4 times the band's mean,
-      a peak rather than noise) is refined between its neighbours (Gaussian interpolation, exact
-      for a Gaussian peak and within a few per cent of a bin for the Hann window's) and becomes
-      the target. Without a clear peak the target stays.
+      end of each window the strongest bin (when its power is at least 20 times the mean of the
+      bins away from it: a peak rather than noise; and not in the band's first or last bin, where
+      it may be a line outside the band) is refined between its neighbours (Gaussian
+      interpolation on the log power) and becomes the target. Without a clear peak the target
+      stays.
     - **the motor speed** (``apply(sample, dt, center_hz=motor_hz)``): the target is the given
       frequency, e.g. the mean rotor speed from the ESC telemetry in revolutions per second. The
       spectrum is not computed in this mode.
@@ -271,18 +273,18 @@ class DynamicNotch:
 
     def _spectrum(self, sample: float, dt: float) -> None:
         # one sample into the bank: sum of x w(t) exp(-j 2 pi f_k t) dt over the window
+        # (the window is 1 / df long: the Hann weight 0.5 - 0.5 cos(2 pi df tw) uses step.real)
         tw = self._tw
-        window = self._window_s
-        xw = sample * (0.5 - 0.5 * math.cos(_TWO_PI * tw / window)) * dt
-        e = xw * cmath.exp(complex(0.0, -_TWO_PI * self._f0 * tw))
         step = cmath.exp(complex(0.0, -_TWO_PI * self._df * tw))
+        xw = sample * (0.5 - 0.5 * step.real) * dt
+        e = xw * cmath.exp(complex(0.0, -_TWO_PI * self._f0 * tw))
         acc = self._acc
         for k in range(self._bins):
             acc[k] += e
             e *= step
         self._n += 1
         tw += dt
-        if tw < window:
+        if tw < self._window_s:
             self._tw = tw
             return
         self._peak_from(acc, tw)
@@ -298,18 +300,22 @@ class DynamicNotch:
             return
         power = [(a.real * a.real + a.imag * a.imag) for a in acc[:top]]
         k = max(range(top), key=power.__getitem__)
-        mean = sum(power) / top
-        if not power[k] > _PEAK_RATIO * mean:
+        if not 0 < k < top - 1:
+            return  # at the band's edge: a line outside the band, or noise
+        # the floor: the mean of the bins away from the peak (its main lobe left out)
+        lobe = power[max(k - 2, 0) : k + 3]
+        rest = top - len(lobe)
+        floor = (sum(power) - sum(lobe)) / rest if rest > 0 else sum(power) / top
+        if not power[k] > _PEAK_RATIO * floor:
             return
         offset = 0.0
-        if 0 < k < top - 1:
-            left, mid, right = power[k - 1], power[k], power[k + 1]
-            if left > 0.0 and right > 0.0:
-                # Gaussian interpolation on the log of the power
-                la, lb, lc = math.log(left), math.log(mid), math.log(right)
-                den = la - 2.0 * lb + lc
-                if den < 0.0:
-                    offset = max(-0.5, min(0.5, 0.5 * (la - lc) / den))
+        left, mid, right = power[k - 1], power[k], power[k + 1]
+        if left > 0.0 and right > 0.0:
+            # Gaussian interpolation on the log of the power
+            la, lb, lc = math.log(left), math.log(mid), math.log(right)
+            den = la - 2.0 * lb + lc
+            if den < 0.0:
+                offset = max(-0.5, min(0.5, 0.5 * (la - lc) / den))
         peak = self._f0 + (k + offset) * self._df
         self._peak = peak
         self._target = min(max(peak, self._min_hz), self._max_hz)

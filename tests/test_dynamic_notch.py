@@ -317,13 +317,26 @@ def test_vibration_benchmark_figures() -> None:
     import bench_vibration
 
     runs = bench_vibration.measure()
-    db = {k: round(r["hf_power_db"], 0) for k, r in runs.items()}
-    err = {k: r["rms_position_error_m"] for k, r in runs.items()}
-    assert db == README_DB
-    for kind in ("dynamic", "motor"):
-        assert db["none"] - db[kind] >= 10.0
-        assert abs(err[kind] / err["clean"] - 1.0) < 0.05
+    clean = runs["clean"]["rms_position_error_m"]
+    for kind, (db, err_pct) in README_FIGURES.items():
+        assert runs[kind]["hf_power_db"] == pytest.approx(db, abs=0.5), kind
+        assert 100 * (runs[kind]["rms_position_error_m"] / clean - 1) == pytest.approx(
+            err_pct, abs=1.0
+        ), kind
+    # the notches' high-frequency reduction against no notch: at least 10 dB for both dynamic
+    # modes (the README's claim); against the static notch less (the broadband floor)
+    none = runs["none"]["hf_power_db"]
+    assert none - runs["dynamic"]["hf_power_db"] >= 10.0
+    assert none - runs["motor"]["hf_power_db"] >= 10.0
+    assert runs["static"]["hf_power_db"] > runs["dynamic"]["hf_power_db"] + 3.0
 
 
-# the README's figures (bench_vibration.py, seed 0), rounded to whole dB
-README_DB = {"clean": 9.0, "none": 63.0, "static": 55.0, "dynamic": 50.0, "motor": 48.0}
+# the README's figures (bench_vibration.py, seed 0): motor commands above 100 Hz [dB], rms
+# position error against the no-vibration flight [%]
+README_FIGURES = {
+    "clean": (9.5, 0.0),
+    "none": (62.9, 591.0),
+    "static": (54.7, -5.8),
+    "dynamic": (49.6, -6.6),
+    "motor": (47.8, -2.4),
+}

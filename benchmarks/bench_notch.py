@@ -10,8 +10,9 @@ a shared machine only slows a run down). The figures include the Python loop and
 
 Contenders: (a) :class:`robustpid.filters.Notch` at a fixed centre; (b) DynamicNotch from the
 motor speed (``center_hz=`` each tick), one stage; (c) the same with three harmonics; (d)
-DynamicNotch from the spectrum (100 .. 400 Hz, 21 bins, the default); (e) the spectrum with
-40 bins. Target: at most 20 us per tick for the standard-library form.
+DynamicNotch from the spectrum with 13 bins (200 .. 450 Hz at 20 Hz: bench_vibration.py's); (e)
+the spectrum with 21 bins (100 .. 400 Hz, the default resolution); (f) with 40 bins.
+Target: at most 20 us per tick for the standard-library form.
 """
 
 from __future__ import annotations
@@ -71,9 +72,11 @@ def _runners() -> dict[str, Callable[[list[float], list[float], list[float]], fl
 
         return run
 
-    def spectrum(resolution: float) -> Callable[[list[float], list[float], list[float]], float]:
+    def spectrum(
+        lo: float, hi: float, resolution: float
+    ) -> Callable[[list[float], list[float], list[float]], float]:
         def run(xs: list[float], dts: list[float], fs: list[float]) -> float:
-            apply = DynamicNotch(100.0, 400.0, resolution_hz=resolution).apply
+            apply = DynamicNotch(lo, hi, resolution_hz=resolution).apply
             t0 = time.perf_counter()
             for x, dt in zip(xs, dts, strict=True):
                 apply(x, dt)
@@ -85,8 +88,9 @@ def _runners() -> dict[str, Callable[[list[float], list[float], list[float]], fl
         "(a) Notch, fixed centre": notch,
         "(b) DynamicNotch, motor speed, 1 stage": motor(1),
         "(c) DynamicNotch, motor speed, 3 harmonics": motor(3),
-        "(d) DynamicNotch, spectrum, 21 bins": spectrum(15.0),
-        "(e) DynamicNotch, spectrum, 40 bins": spectrum(300.0 / 39.0),
+        "(d) DynamicNotch, spectrum, 13 bins": spectrum(200.0, 450.0, 20.0),
+        "(e) DynamicNotch, spectrum, 21 bins": spectrum(100.0, 400.0, 15.0),
+        "(f) DynamicNotch, spectrum, 40 bins": spectrum(100.0, 400.0, 300.0 / 39.0),
     }
 
 

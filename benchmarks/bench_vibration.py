@@ -16,8 +16,11 @@ above 500 Hz, the gyro's Nyquist frequency, left out). Flights, each 10 s at 1 k
 - ``static``: a :class:`robustpid.filters.Notch` at the hover frequency (296 Hz, Q = 3) on each
   gyro axis, ahead of the rate loop;
 - ``dynamic``: a :class:`robustpid.filters.DynamicNotch` per axis finding the peak in the
-  spectrum (200 .. 450 Hz, Q = 3, 10 Hz bins, at most 500 Hz/s);
+  spectrum (200 .. 450 Hz, Q = 3, 20 Hz bins: a 50 ms window, at most 500 Hz/s);
 - ``motor``: the same notch placed from the mean rotor speed (ESC telemetry), two harmonics.
+
+The four vibrating flights are flown again with the lines only (no broadband noise): what the
+notches do to the lines themselves, without the floor that no notch removes.
 
 Figures: the high-frequency part of the motor commands (the power of the four rotor-speed
 commands above 100 Hz, their mean removed, summed over the motors, in dB re 1 (rad/s)^2), and
@@ -54,6 +57,7 @@ AMPLITUDE_M = 0.4
 PERIOD_S = 2.5
 Q = 3.0
 FLIGHTS = ("clean", "none", "static", "dynamic", "motor")
+LINES_ONLY = ("none", "static", "dynamic", "motor")
 
 
 def sweep(t: float) -> tuple[tuple[float, float, float], tuple[float, float, float], Any]:
@@ -99,7 +103,7 @@ def _filters(kind: str, hover_hz: float) -> tuple[list[Any], list[Callable[..., 
         return notches, [lambda x, dt, m, n=n: n.apply(x, dt) for n in notches]
     if kind == "dynamic":
         notches = [
-            DynamicNotch(200.0, 450.0, q=Q, resolution_hz=10.0, initial_hz=hover_hz)
+            DynamicNotch(200.0, 450.0, q=Q, resolution_hz=20.0, initial_hz=hover_hz)
             for _ in range(3)
         ]
         return notches, [lambda x, dt, m, n=n: n.apply(x, dt) for n in notches]
@@ -130,9 +134,19 @@ def hf_power_db(u: np.ndarray, rate_hz: float, cutoff_hz: float = CUTOFF_HZ) -> 
     return 10.0 * math.log10(power)
 
 
-def fly(kind: str, seed: int = 0) -> dict[str, Any]:
-    """One flight of the sweep; its figures and the traces for the plots."""
-    vib = None if kind == "clean" else GyroVibration(seed=seed)
+def fly(kind: str, seed: int = 0, *, noise: bool = True) -> dict[str, Any]:
+    """One flight of the sweep; its figures and the traces for the plots.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`FLIGHTS`.
+    seed : int
+        Seed of the vibration's phases and noise.
+    noise : bool
+        Whether the vibration has its broadband noise (False: the lines only).
+    """
+    vib = None if kind == "clean" else GyroVibration(seed=seed, noise_rad_s=0.02 * noise)
     plant = Quadrotor(vibration=vib)
     hover_hz = plant.hover_rotor_speed / (2.0 * math.pi)
     made = _filters(kind, hover_hz)
@@ -173,8 +187,14 @@ def fly(kind: str, seed: int = 0) -> dict[str, Any]:
 
 
 def measure(seed: int = 0) -> dict[str, dict[str, Any]]:
-    """Every flight's figures (and traces, under keys starting with ``_``)."""
-    return {kind: fly(kind, seed) for kind in FLIGHTS}
+    """Every flight's figures (and traces, under keys starting with ``_``).
+
+    The lines-only flights are under ``"lines-only <kind>"``.
+    """
+    runs = {kind: fly(kind, seed) for kind in FLIGHTS}
+    for kind in LINES_ONLY:
+        runs[f"lines-only {kind}"] = fly(kind, seed, noise=False)
+    return runs
 
 
 def _plots(runs: dict[str, dict[str, Any]], out: Path) -> list[Path]:
@@ -212,7 +232,8 @@ def _plots(runs: dict[str, dict[str, Any]], out: Path) -> list[Path]:
     axes[1].axhline(hover, color="k", ls=":", lw=0.8, label="static notch")
     axes[1].set_xlabel("time [s]")
     axes[1].set_ylabel("[Hz]")
-    axes[1].legend(loc="lower right")
+    axes[1].set_ylim(top=375.0)
+    axes[1].legend(loc="upper center", ncol=2, fontsize=8)
     fig.tight_layout()
     p = out / "vibration.png"
     fig.savefig(p, dpi=110)
@@ -240,9 +261,9 @@ def main() -> int:
         "| vs no vibration |"
     )
     print("|---|---:|---:|---:|---:|")
-    base = runs["none"]["hf_power_db"]
-    for kind in FLIGHTS:
+    for kind in runs:
         r = runs[kind]
+        base = runs["lines-only none" if kind.startswith("lines-only") else "none"]["hf_power_db"]
         print(
             f"| {kind} | {r['hf_power_db']:.1f} dB | {r['hf_power_db'] - base:+.1f} dB | "
             f"{1000 * r['rms_position_error_m']:.2f} mm | "

@@ -12,8 +12,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from robustpid._notch import FAULT_CENTER
-from robustpid.filters import FAULT_DT, FAULT_NONE, FAULT_SAMPLE, DynamicNotch, Notch
+from robustpid.filters import (
+    FAULT_CENTER,
+    FAULT_DT,
+    FAULT_NONE,
+    FAULT_SAMPLE,
+    DynamicNotch,
+    Notch,
+)
 from robustpid.plants import GyroVibration, Quadrotor
 
 DT = 1e-3
@@ -323,12 +329,16 @@ def test_vibration_benchmark_figures() -> None:
         assert 100 * (runs[kind]["rms_position_error_m"] / clean - 1) == pytest.approx(
             err_pct, abs=1.0
         ), kind
-    # the notches' high-frequency reduction against no notch: at least 10 dB for both dynamic
-    # modes (the README's claim); against the static notch less (the broadband floor)
-    none = runs["none"]["hf_power_db"]
-    assert none - runs["dynamic"]["hf_power_db"] >= 10.0
-    assert none - runs["motor"]["hf_power_db"] >= 10.0
-    assert runs["static"]["hf_power_db"] > runs["dynamic"]["hf_power_db"] + 3.0
+
+    def db(kind: str) -> float:
+        return float(runs[kind]["hf_power_db"])
+
+    # the README's claims: both dynamic modes at least 10 dB below no notch; on the lines alone
+    # at least 10 dB below the static notch too; with the broadband noise less (its floor)
+    for mode in ("dynamic", "motor"):
+        assert db("none") - db(mode) >= 10.0
+        assert db("lines-only static") - db(f"lines-only {mode}") >= 10.0
+        assert 3.0 < db("static") - db(mode) < 10.0
 
 
 # the README's figures (bench_vibration.py, seed 0): motor commands above 100 Hz [dB], rms
@@ -337,6 +347,10 @@ README_FIGURES = {
     "clean": (9.5, 0.0),
     "none": (62.9, 591.0),
     "static": (54.7, -5.8),
-    "dynamic": (49.6, -6.6),
+    "dynamic": (48.4, -5.2),
     "motor": (47.8, -2.4),
+    "lines-only none": (62.0, 332.1),
+    "lines-only static": (53.6, -0.1),
+    "lines-only dynamic": (38.9, -2.2),
+    "lines-only motor": (10.7, 0.3),
 }

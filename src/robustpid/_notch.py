@@ -27,6 +27,7 @@ __all__ = ["FAULT_CENTER", "DynamicNotch"]
 FAULT_CENTER = "center_hz not finite and > 0"
 
 _TWO_PI = 2.0 * math.pi
+_exp = cmath.exp
 # A spectral peak is taken when its power is at least this multiple of the mean of the bins
 # away from it (13 dB: white noise alone passed it in none of 1200 windows of 21 bins).
 _PEAK_RATIO = 20.0
@@ -86,8 +87,9 @@ class DynamicNotch:
         and the state kept), plus bad ``center_hz`` values (the sample is filtered with the
         centre held).
     last_fault : str
-        The cause of the last fault (``FAULT_NONE`` if none): ``FAULT_SAMPLE``, ``FAULT_DT``,
-        ``FAULT_OVERFLOW`` of :mod:`robustpid.filters`, or ``FAULT_CENTER``.
+        The cause of the last fault (:data:`~robustpid.filters.FAULT_NONE` if none):
+        :data:`~robustpid.filters.FAULT_SAMPLE`, :data:`~robustpid.filters.FAULT_DT`,
+        :data:`~robustpid.filters.FAULT_OVERFLOW` or :data:`~robustpid.filters.FAULT_CENTER`.
 
     Notes
     -----
@@ -118,10 +120,13 @@ class DynamicNotch:
         "_out",
         "_peak",
         "_q",
+        "_range",
         "_rate",
         "_stages",
         "_target",
         "_tw",
+        "_wdf",
+        "_wf0",
         "_window_s",
         "fault_count",
         "last_fault",
@@ -172,6 +177,9 @@ class DynamicNotch:
         self._window_s = 1.0 / df
         self._f0 = lo
         self._bins = math.floor((hi - lo) / df + 1e-9) + 1
+        self._range = range(self._bins)
+        self._wdf = -_TWO_PI * df
+        self._wf0 = -_TWO_PI * lo
         self._stages = [Notch(h * c0, h * c0 / q) for h in range(1, n_stages + 1)]
         self._acc: list[complex] = [0j] * self._bins
         self._tw = 0.0
@@ -275,11 +283,10 @@ class DynamicNotch:
         # one sample into the bank: sum of x w(t) exp(-j 2 pi f_k t) dt over the window
         # (the window is 1 / df long: the Hann weight 0.5 - 0.5 cos(2 pi df tw) uses step.real)
         tw = self._tw
-        step = cmath.exp(complex(0.0, -_TWO_PI * self._df * tw))
-        xw = sample * (0.5 - 0.5 * step.real) * dt
-        e = xw * cmath.exp(complex(0.0, -_TWO_PI * self._f0 * tw))
+        step = _exp(complex(0.0, self._wdf * tw))
+        e = sample * (0.5 - 0.5 * step.real) * dt * _exp(complex(0.0, self._wf0 * tw))
         acc = self._acc
-        for k in range(self._bins):
+        for k in self._range:
             acc[k] += e
             e *= step
         self._n += 1
@@ -336,7 +343,8 @@ class DynamicNotch:
         center_hz : float or None
             The target centre from the motor speed [Hz] (clamped to ``[min_hz, max_hz]``);
             ``None``: from the spectrum of the samples. A value that is not finite and > 0 keeps
-            the previous target and counts a fault (``FAULT_CENTER``); the sample is filtered.
+            the previous target and counts a fault (:data:`~robustpid.filters.FAULT_CENTER`); the
+            sample is filtered.
 
         Returns
         -------

@@ -26,6 +26,7 @@ from robustpid import _validate
 from robustpid._law import FAULT_DT, FAULT_NONE
 
 __all__ = [
+    "FAULT_CENTER",
     "FAULT_DT",
     "FAULT_NONE",
     "FAULT_OVERFLOW",
@@ -706,4 +707,4 @@ class Notch:
         return f"Notch(center_hz={self._center_hz!r}, bandwidth_hz={self._bandwidth_hz!r})"
 
 
-from robustpid._notch import DynamicNotch  # noqa: E402  (it builds on Notch above)
+from robustpid._notch import FAULT_CENTER, DynamicNotch  # noqa: E402  (it builds on Notch above)

@@ -24,7 +24,9 @@ notches do to the lines themselves, without the floor that no notch removes.
 
 Figures: the high-frequency part of the motor commands (the power of the four rotor-speed
 commands above 100 Hz, their mean removed, summed over the motors, in dB re 1 (rad/s)^2), and
-the tracking error (rms of the position error over the last 7.5 s, after the take-over).
+the tracking error (rms of the position error from 2.5 s on, after the start's transient),
+and
+the share of ticks with at least one rotor command at 0 or at its limit.
 """
 
 from __future__ import annotations
@@ -172,9 +174,12 @@ def fly(kind: str, seed: int = 0, *, noise: bool = True) -> dict[str, Any]:
     sp = np.array([sweep(float(tt))[0] for tt in t[keep]])
     err = np.linalg.norm(pos - sp, axis=1)
     speeds = result.x[:, 13:17].mean(axis=1) / (2.0 * math.pi)
+    top = plant.params.omega_max
+    saturated = np.any((u <= 0.0) | (u >= top * (1.0 - 1e-9)), axis=1)
     return {
         "hf_power_db": hf_power_db(u, 1000.0),
         "rms_position_error_m": float(np.sqrt(np.mean(err**2))),
+        "saturated_share": float(np.mean(saturated)),
         "motor_hz_range": (float(speeds[keep].min()), float(speeds[keep].max())),
         "faults": int(sum(n.fault_count for n in notches)),
         "_t": t,
@@ -258,16 +263,17 @@ def main() -> int:
     )
     print(
         f"| flight | motor commands above {CUTOFF_HZ:g} Hz | vs no notch | rms position error "
-        "| vs no vibration |"
+        "| vs no vibration | saturated ticks |"
     )
-    print("|---|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|")
     for kind in runs:
         r = runs[kind]
         base = runs["lines-only none" if kind.startswith("lines-only") else "none"]["hf_power_db"]
         print(
             f"| {kind} | {r['hf_power_db']:.1f} dB | {r['hf_power_db'] - base:+.1f} dB | "
             f"{1000 * r['rms_position_error_m']:.2f} mm | "
-            f"{100 * (r['rms_position_error_m'] / clean - 1):+.1f} % |"
+            f"{100 * (r['rms_position_error_m'] / clean - 1):+.1f} % | "
+            f"{100 * r['saturated_share']:.1f} % |"
         )
     if args.plots and str(args.plots):
         for p in _plots(runs, args.plots):

@@ -330,6 +330,10 @@ def test_vibration_benchmark_figures() -> None:
             err_pct, abs=1.0
         ), kind
 
+    assert 100 * runs["none"]["saturated_share"] == pytest.approx(37.6, abs=2.0)
+    assert 100 * runs["lines-only none"]["saturated_share"] == pytest.approx(24.8, abs=2.0)
+    assert all(runs[k]["saturated_share"] < 0.001 for k in README_FIGURES if "none" not in k)
+
     def db(kind: str) -> float:
         return float(runs[kind]["hf_power_db"])
 

@@ -82,10 +82,11 @@ class DynamicNotch:
     Attributes
     ----------
     fault_count : int
-        Samples refused since construction or the last :meth:`reset` (a non-finite sample, a
-        ``dt`` not finite and > 0, an update that would overflow: the previous output is returned
-        and the state kept), plus bad ``center_hz`` values (the sample is filtered with the
-        centre held).
+        Samples refused since construction or the last :meth:`reset`, plus bad ``center_hz``
+        values (the sample is then filtered with the target held). A non-finite sample or a
+        ``dt`` not finite and > 0 returns the previous output and leaves every state untouched;
+        an update that would overflow (inputs near the largest float) returns the previous
+        output, the stage that overflowed keeping its state.
     last_fault : str
         The cause of the last fault (:data:`~robustpid.filters.FAULT_NONE` if none):
         :data:`~robustpid.filters.FAULT_SAMPLE`, :data:`~robustpid.filters.FAULT_DT`,

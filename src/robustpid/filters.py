@@ -26,12 +26,14 @@ from robustpid import _validate
 from robustpid._law import FAULT_DT, FAULT_NONE
 
 __all__ = [
+    "FAULT_CENTER",
     "FAULT_DT",
     "FAULT_NONE",
     "FAULT_OVERFLOW",
     "FAULT_SAMPLE",
     "AttitudeComplementaryFilter",
     "ComplementaryFilter",
+    "DynamicNotch",
     "LowPass",
     "Notch",
     "RateEstimator",
@@ -708,5 +710,7 @@ class Notch:
         return f"Notch(center_hz={self._center_hz!r}, bandwidth_hz={self._bandwidth_hz!r})"
 
 
-# the estimators build on the parts above (their fault codes, wrap_angle): imported last
+# the estimators and the dynamic notch build on the parts above (their fault codes, wrap_angle,
+# Notch): imported last
 from robustpid._estimators import AttitudeComplementaryFilter, ComplementaryFilter, RateEstimator  # noqa: E402
+from robustpid._notch import FAULT_CENTER, DynamicNotch  # noqa: E402

@@ -15,17 +15,21 @@ from robustpid.filters import (
     wrap_angle,
 )
 from robustpid.pid import ANTI_WINDUP_STRATEGIES, DT_POLICIES, PID, PIDComponents
+from robustpid.schedule import GainSchedule
+from robustpid.smith import SmithPredictor
 
 __all__ = [
     "ANTI_WINDUP_STRATEGIES",
     "DT_POLICIES",
     "PID",
     "Cascade",
+    "GainSchedule",
     "Level",
     "LowPass",
     "Notch",
     "PIDComponents",
     "SlewLimiter",
+    "SmithPredictor",
     "__version__",
     "cutoff_from_alpha",
     "cutoff_from_euler_time_constant",

@@ -142,13 +142,49 @@ def test_bad_files_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFix
         "no column 'c'",
     )
     one_line_error(*run(["analyze", str(csv)], capsys)[::2], "--setpoint COL --measurement COL")
+    one_line_error(*run(["analyze", str(good), "--time", "t"], capsys)[::2], "--time", "ulog")
     one_line_error(
-        *run(["analyze", str(good), "--setpoint", "a"], capsys)[::2], "--setpoint", "ulog"
+        *run(["analyze", str(good), "--setpoint", "a", "--measurement", "b"], capsys)[::2],
+        "--setpoint",
+        "no signal 'a'",
     )
     one_line_error(*run(["analyze"], capsys)[::2], "name the log")
     one_line_error(*run(["analyze", str(good), "--axis", "roll-rate"], capsys)[::2], "axis")
     one_line_error(*run(["analyze", str(good), "--axis", "roll_rate"], capsys)[::2], "roll_rate")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.ulg", "f.ulg", "junk.bin", "x.csv"]
+
+
+def test_any_logs_signals_named_on_the_command_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # another recorder's MCAP: JSON channels on an epoch clock, the loop's signals named
+    import json
+
+    from mcap.writer import Writer
+
+    t, sp, y, _ = logfiles.simulated_loop(seconds=20.0)
+    path = tmp_path / "theirs.mcap"
+    with open(path, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        schema = w.register_schema("Rate", "jsonschema", b"{}")
+        cmd = w.register_channel("/cmd/rate", "json", schema)
+        imu = w.register_channel("/imu", "json", schema)
+        for k in range(t.size):
+            ns = 1_700_000_000_000_000_000 + round(t[k] * 1e9)
+            w.add_message(cmd, ns, json.dumps({"roll": sp[k]}).encode(), ns)
+            w.add_message(imu, ns, json.dumps({"gyro": {"x": y[k]}}).encode(), ns)
+        w.finish()
+    out_json = tmp_path / "m.json"
+    argv = ["analyze", str(path), "--setpoint", "cmd/rate.roll", "--measurement", "imu.gyro.x"]
+    status, _, err = run([*argv, "--json", str(out_json)], capsys)
+    assert status == 0, err
+    loop = strict_json(out_json.read_text())["axes"]["loop"]
+    assert loop["sources"] == {"setpoint": "cmd/rate.roll", "measurement": "imu.gyro.x"}
+    assert loop["excited"] is True
+    assert loop["rise_time_s"] == pytest.approx(logfiles.true_rise_time(TAU_S), rel=0.15)
+    status, _, err = run(["analyze", str(path)], capsys)
+    one_line_error(status, err, "no loop found")
 
 
 def test_the_formats_of_the_command_are_the_librarys() -> None:

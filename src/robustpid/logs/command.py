@@ -140,15 +140,27 @@ def _read(args: argparse.Namespace) -> Any:
     if not path.exists():
         raise UsageError(f"{args.log}: no such file")
     fmt = getattr(args, "format", None)
-    if given:
-        from robustpid.logs import detect_format
+    if not given:
+        return read_log(path, fmt=fmt)
+    from robustpid.logs import detect_format
 
-        actual = fmt or detect_format(path)
-        if actual != "csv":
-            flags = ", ".join("--" + k.replace("_", "-") for k in given)
-            raise UsageError(f"{flags}: CSV options, but {path.name} is {actual}")
-        fmt = "csv"
-    return read_log(path, fmt=fmt, **given)
+    actual = fmt or detect_format(path)
+    if actual == "csv":
+        return read_log(path, fmt="csv", **given)
+    # another format: the time is the log's own; the loop's signals are named by the options
+    timing = [k for k in ("time", "time_unit") if k in given]
+    if timing:
+        flags = ", ".join("--" + k.replace("_", "-") for k in timing)
+        raise UsageError(f"{flags}: CSV options, but {path.name} is {actual}")
+    table = read_log(path, fmt=actual)
+    for role, name in given.items():
+        if name not in table:
+            try:
+                table[name]
+            except KeyError as exc:
+                raise UsageError(f"--{role}: {exc.args[0]}") from None
+        table.metadata[role] = name
+    return table
 
 
 def _axes(args: argparse.Namespace, table: Any) -> list[str] | None:
@@ -159,6 +171,8 @@ def _axes(args: argparse.Namespace, table: Any) -> list[str] | None:
     if args.axis == "all":
         if not names:
             raise UsageError(_no_loop(table))
+        if "setpoint" in table.metadata and "measurement" in table.metadata:
+            return ["loop"]  # the signals named on the command line
         return None
     if args.axis not in names:
         if not names:
@@ -321,13 +335,19 @@ def _csv_options(parser: argparse.ArgumentParser, only: str) -> None:
         default=None,
         help=f"{only}CSV: the time column's unit (default: from its name, else from its step)",
     )
-    parser.add_argument("--setpoint", metavar="COL", help=f"{only}CSV: the setpoint column")
-    parser.add_argument("--measurement", metavar="COL", help=f"{only}CSV: the measurement column")
+    parser.add_argument(
+        "--setpoint",
+        metavar="COL",
+        help=f"{only}the setpoint: a CSV's column, or any log's signal (imu.angular_velocity.x)",
+    )
+    parser.add_argument(
+        "--measurement", metavar="COL", help=f"{only}the measurement: a column or a signal"
+    )
     parser.add_argument(
         "--command",
         dest="command_column",
         metavar="COL",
-        help=f"{only}CSV: the controller output column",
+        help=f"{only}the controller's output: a column or a signal",
     )
 
 

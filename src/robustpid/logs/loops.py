@@ -149,18 +149,18 @@ def loop_names(table: SignalTable) -> list[str]:
     -------
     list of str
         PX4: the rate axes it holds, then the attitude axes; robustpid telemetry: its loops;
-        a CSV read with setpoint and measurement columns: ``["loop"]``; otherwise none.
+        first ``"loop"`` where the table's metadata names a ``"setpoint"`` and a
+        ``"measurement"`` signal (a CSV read with its columns named); otherwise none.
     """
+    named = ["loop"] if "setpoint" in table.metadata and "measurement" in table.metadata else []
     ours = _our_loops(table)
     if ours:
-        return ours
+        return named + ours
     if table.format == "ulog":
         found = [a for a in RATE_AXES if _rate_sources(table, a) is not None]
         found += [a for a in ATTITUDE_AXES if _attitude_available(table)]
-        return found
-    if "setpoint" in table.metadata and "measurement" in table.metadata:
-        return ["loop"]
-    return []
+        return named + found
+    return named
 
 
 #: robustpid's loops' signals: "robustpid/<loop>.<field>" (the MCAP topic without its "/")

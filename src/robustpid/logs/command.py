@@ -291,7 +291,9 @@ def plot_analysis(report: dict[str, Any], loops: dict[str, Any], path: str) -> N
                 loop.t_s, loop.measurement, lw=0.8, label=f"measurement ({src['measurement']})"
             )
             trace.legend(loc="upper right", fontsize=7)
-        trace.set_title(f"{name}: setpoint and measurement", fontsize=9)
+        window = (entry.get("evidence", {}).get("flight") or {}).get("analysed_s")
+        during = f" (the flight, {window[0]:.1f} to {window[1]:.1f} s)" if window else ""
+        trace.set_title(f"{name}: setpoint and measurement{during}", fontsize=9)
         trace.set_xlabel("time [s]")
         trace.set_ylabel(name + unit)
         trace.grid(alpha=0.3)

@@ -11,7 +11,9 @@ imported only by the functions that use them).
   (flagged aggressive), pole placement;
 - :mod:`~robustpid.tuning.report`: margins, Ms, bandwidth, step and load responses;
 - :mod:`~robustpid.tuning.manual`: the four-step guided procedure;
-- :mod:`~robustpid.tuning.plants`: :func:`tune_plant` for the pendulum, altitude and DC motor.
+- :mod:`~robustpid.tuning.plants`: :func:`tune_plant` for the pendulum, altitude and DC motor;
+- :mod:`~robustpid.tuning.tunefor`: :func:`tune_for`, gains that place the gain crossover and
+  the phase margin.
 """
 
 import importlib
@@ -49,6 +51,7 @@ if TYPE_CHECKING:
         simc,
         ultimate_rule,
     )
+    from robustpid.tuning.tunefor import Design, InfeasibleDesignError, tune_for
 
 # name -> submodule: the names are imported when first used, so that ``robustpid tune``'s
 # parser (robustpid.tuning.command, standard library) does not load numpy for every command
@@ -90,6 +93,9 @@ _EXPORTS = {
     "pole_placement_unstable_second_order": "rules",
     "simc": "rules",
     "ultimate_rule": "rules",
+    "Design": "tunefor",
+    "InfeasibleDesignError": "tunefor",
+    "tune_for": "tunefor",
 }
 
 
@@ -110,9 +116,11 @@ __all__ = [
     "FOPDT",
     "IPDT",
     "PROMISED_MS",
+    "Design",
     "ExperimentFailedError",
     "Fit",
     "GuidedResult",
+    "InfeasibleDesignError",
     "LinearPlant",
     "LoopSpec",
     "Model",
@@ -141,6 +149,7 @@ __all__ = [
     "run_pid",
     "simc",
     "step_test",
+    "tune_for",
     "tune_plant",
     "ultimate_point",
     "ultimate_rule",

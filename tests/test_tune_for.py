@@ -65,8 +65,9 @@ def check_meets(design: Design, wc: float, pm: float) -> None:
     assert abs(lw) == pytest.approx(1.0, rel=1e-6)
     assert math.degrees(math.atan2(lw.imag, lw.real)) == pytest.approx(-180 + pm, abs=1e-6)
     assert max(p.real for p in closed_loop_poles(design)) < 0
+    span = 10 * max(design.model.delay, 1e-3)  # short time responses: only the figures count
     report = robustness_report(
-        design.model, design.gains(), derivative_cutoff_hz=design.d_cutoff_hz
+        design.model, design.gains(), derivative_cutoff_hz=design.d_cutoff_hz, duration=span
     )
     assert report.stable
     assert report.crossover_rad_s == pytest.approx(design.crossover_rad_s, rel=1e-9)
@@ -142,12 +143,52 @@ def test_the_dc_motor_speed_loop_settles_on_the_nonlinear_rig():
 # --- FOPDTs and other models -------------------------------------------------------------------
 
 
+def check_fopdt(plant: FOPDT, wc: float, pm: float, form: str) -> None:
+    # met within the tolerances where feasible; else the limit named is the one that stops it,
+    # and the nearest feasible crossover named meets the request
+    try:
+        design = tune_for(plant, bandwidth_rad_s=wc, phase_margin_deg=pm, form=form)
+    except InfeasibleDesignError as err:
+        delay_lag = math.degrees(wc * plant.delay)
+        if err.limit == "delay":
+            # an FOPDT's lag is under 90 deg: the rest, past the form's lead, is the delay's
+            top = 84.0 if form == "pid" else 0.0
+            assert delay_lag >= 180.0 - pm - 90.0 + top - 1e-6
+        else:
+            # too little lag (a slow crossover), or the loop gain crossing 1 again
+            assert err.limit in ("phase", "stability")
+        if err.max_bandwidth_rad_s is not None:
+            assert err.max_bandwidth_rad_s < wc
+            wc = err.max_bandwidth_rad_s
+        else:
+            assert err.min_bandwidth_rad_s is not None and err.min_bandwidth_rad_s > wc
+            wc = err.min_bandwidth_rad_s
+        design = tune_for(plant, bandwidth_rad_s=wc, phase_margin_deg=pm, form=form)
+    check_meets(design, wc, pm)
+
+
+@pytest.mark.parametrize(
+    ("plant", "wc", "pm", "form"),
+    [
+        (FOPDT(2.0, 1.0, 0.1), 3.0, 60.0, "pid"),
+        (FOPDT(0.5, 10.0, 1.0), 0.8, 45.0, "pid"),
+        (FOPDT(5.0, 0.2, 0.01), 20.0, 65.0, "pi"),
+        (FOPDT(1.0, 1.0, 1.0), 5.0, 60.0, "pid"),  # the delay stops it
+        (FOPDT(1.0, 1.0, 0.2), 0.05, 60.0, "pi"),  # too slow: too little lag for 60 deg
+    ],
+    ids=str,
+)
+def test_fopdts_get_the_crossover_and_margin_asked(plant, wc, pm, form):
+    check_fopdt(plant, wc, pm, form)
+
+
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     gain=st.floats(0.05, 20.0),
     time_constant=st.floats(0.05, 20.0),
     ratio=st.floats(0.01, 3.0),  # L / T
-    share=st.floats(0.05, 1.0),  # the crossover as a share of the delay's limit
+    share=st.floats(0.05, 1.0),  # the crossover as a share of 2 / L (the delay lags 115 deg)
     pm=st.floats(30.0, 75.0),
     form=st.sampled_from(["pid", "pi"]),
 )
@@ -155,27 +196,7 @@ def test_fopdts_get_the_crossover_and_margin_asked_wherever_feasible(
     gain, time_constant, ratio, share, pm, form
 ):
     delay = ratio * time_constant
-    plant = FOPDT(gain, time_constant, delay)
-    wc = share * 2.0 / delay  # the delay alone lags 115 deg at the top of the range
-    try:
-        design = tune_for(plant, bandwidth_rad_s=wc, phase_margin_deg=pm, form=form)
-    except InfeasibleDesignError as err:
-        # an FOPDT lags at most 90 deg plus its delay: the PID and PI are stopped by the delay
-        # (too much lag) or by too little lag (a slow crossover): "phase", with a faster one
-        assert err.limit in ("delay", "phase")
-        if err.limit == "delay":
-            assert math.degrees(wc * delay) > 90 + pm - 180 + (90 if form == "pid" else 0) - 90
-            assert err.max_bandwidth_rad_s is not None and err.max_bandwidth_rad_s < wc
-            check_meets(
-                tune_for(plant, bandwidth_rad_s=err.max_bandwidth_rad_s, phase_margin_deg=pm,
-                         form=form),
-                err.max_bandwidth_rad_s,
-                pm,
-            )  # fmt: skip
-        else:
-            assert err.min_bandwidth_rad_s is None or err.min_bandwidth_rad_s > wc
-        return
-    check_meets(design, wc, pm)
+    check_fopdt(FOPDT(gain, time_constant, delay), share * 2.0 / delay, pm, form)
 
 
 def test_a_python_control_transfer_function_works():
@@ -368,6 +389,15 @@ def test_bad_arguments_are_refused_with_their_name(kwargs, error, match):
 def test_bad_models_are_refused(model, error, match):
     with pytest.raises(error, match=match):
         tune_for(model, bandwidth_rad_s=1.0)
+
+
+def test_the_docstring_examples_run():
+    import doctest
+
+    from robustpid.tuning import tunefor
+
+    result = doctest.testmod(tunefor, verbose=False)
+    assert result.attempted >= 4 and result.failed == 0
 
 
 def test_forms_are_the_documented_ones():

@@ -23,16 +23,16 @@ and the achieved figures are :func:`~robustpid.tuning.report.robustness_report`'
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from robustpid._validate import choice, finite, limits, optional_positive, positive
+from robustpid.tuning import report as _report
 from robustpid.tuning.loops import LoopSpec, plant_loop
 from robustpid.tuning.models import FOPDT, IPDT, Model, PIDGains
-from robustpid.tuning.report import RobustnessReport, robustness_report
+from robustpid.tuning.report import RobustnessReport, controller_response, robustness_report
 
 __all__ = [
     "CROSSOVER_TOLERANCE",
@@ -85,6 +85,7 @@ LIMITS: dict[str, str] = {
     "loop gain, or a resonance)",
 }
 
+_PADE_ORDER = 6  # the robustness report's
 _SEARCH_STEP = 2.0**0.25  # the grid of crossovers searched for the feasible range
 _BISECTIONS = 7
 
@@ -276,6 +277,7 @@ class _Plant:
     poles: tuple[complex, ...]
     gain_sign: float  # angle of the leading coefficient ratio [rad]: 0 or pi
     offset_deg: float  # added to the factors' phase sum: the low-frequency anchor
+    pade: tuple[np.ndarray, np.ndarray] = (np.ones(1), np.ones(1))  # the report's Pade model
 
     @property
     def w_max_sampled(self) -> float:
@@ -388,7 +390,12 @@ def _plant(
     small = 1e-9 * min(plant.scales())
     raw = plant.phase_deg(small, delay=False)
     offset = 360.0 * round((anchor - raw) / 360.0)
-    return _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, offset)
+    lti = base.lti(_PADE_ORDER)
+    pade = (
+        np.atleast_1d(np.squeeze(lti.num[0][0])).astype(float),
+        np.atleast_1d(np.squeeze(lti.den[0][0])).astype(float),
+    )
+    return _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, offset, pade)
 
 
 # --- one design at one crossover -------------------------------------------------------------
@@ -449,32 +456,65 @@ def _figures(plant: _Plant, gains: PIDGains, cutoff_hz: float | None) -> Robustn
     )
 
 
+def _controller_polys(gains: PIDGains, cutoff_hz: float | None) -> tuple[np.ndarray, np.ndarray]:
+    # C(s) = kp + ki/s + kd s / (tf s + 1) as (numerator, denominator), highest power first
+    tf = 0.0 if cutoff_hz is None else 1.0 / (2.0 * math.pi * cutoff_hz)
+    lag = np.array([tf, 1.0]) if tf > 0 else np.ones(1)
+    num = np.polyadd(gains.kp * np.polymul(lag, [1.0, 0.0]), gains.kd * np.array([1.0, 0.0, 0.0]))
+    if gains.ki > 0:
+        num = np.polyadd(num, gains.ki * lag)
+        return num, np.polymul(lag, [1.0, 0.0])
+    return np.polydiv(num, [1.0, 0.0])[0], lag
+
+
+def _quick(plant: _Plant, gains: PIDGains, cutoff_hz: float | None) -> tuple[bool, int, float]:
+    # what the search needs, cheaply, as the report computes it: stability (the closed-loop
+    # poles with the report's Pade delay), the number of gain crossovers and Ms (the exact
+    # response on the report's grid)
+    nc, dc = _controller_polys(gains, cutoff_hz)
+    ng, dg = plant.pade
+    char = np.polyadd(np.polymul(dc, dg), np.polymul(nc, ng))
+    stable = bool(np.all(np.roots(char).real < 0))
+    w = _report._frequency_grid(plant.model, gains, cutoff_hz)
+    loop = controller_response(gains, w, cutoff_hz) * plant.model.frequency_response(w)
+    mag = np.abs(loop)
+    crossings = int(np.count_nonzero(np.diff(np.sign(mag - 1.0)) != 0))
+    ms = float(np.max(1.0 / np.abs(1.0 + loop)))
+    return stable, crossings, ms
+
+
 def _command_peak(
     plant: _Plant, gains: PIDGains, cutoff_hz: float | None, wc: float
 ) -> tuple[float, float]:
     # the command's range (min, max) for a setpoint step of plant.step from the operating
-    # point: u = (kp + ki/s) r / (1 + C G) (the derivative on the measurement, as PID's default)
-    import control
+    # point: u = (kp + ki/s) r / (1 + C G) (the derivative on the measurement, as PID's
+    # default), the delay as the report's Pade approximant
+    from scipy import signal
 
-    s = control.tf("s")
-    tf = 0.0 if cutoff_hz is None else 1.0 / (2.0 * math.pi * cutoff_hz)
-    c = gains.kp + gains.ki / s + gains.kd * s / (tf * s + 1.0)
-    ref = gains.kp + gains.ki / s if gains.ki > 0 else control.tf([gains.kp], [1.0])
-    u_r = control.minreal(ref / (1 + c * plant.model.lti()), verbose=False)
+    nc, dc = _controller_polys(gains, cutoff_hz)
+    ng, dg = plant.pade
+    char = np.polyadd(np.polymul(dc, dg), np.polymul(nc, ng))
+    if gains.ki > 0:  # C_r = (kp s + ki) / s and dc = s (tf s + 1): the s cancels
+        num = np.polymul(np.polymul([gains.kp, gains.ki], np.polydiv(dc, [1.0, 0.0])[0]), dg)
+    else:
+        num = np.polymul(gains.kp * dc, dg)
     horizon = 20.0 / wc + 5.0 * plant.model.delay
     if gains.ki > 0:
         horizon = max(horizon, min(5.0 * gains.ti, 200.0 / wc))
     t = np.linspace(0.0, horizon, 2001)
     with np.errstate(all="ignore"):
-        u = plant.step * np.squeeze(control.step_response(u_r, t).outputs)
-    u = np.append(u, plant.step * gains.kp)  # the kick at the step itself
+        _, y = signal.step((num, char), T=t)
+    u = plant.step * np.append(y, gains.kp)  # the kick at the step itself
     if not np.all(np.isfinite(u)):
         return (-math.inf, math.inf)
     return (plant.u0 + float(u.min()), plant.u0 + float(u.max()))
 
 
-def _attempt(plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | None) -> _Attempt:
-    # the design at wc, and the first limit it breaks
+def _attempt(
+    plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | None, full: bool = True
+) -> _Attempt:
+    # the design at wc, and the first limit it breaks; with full, judged by the robustness
+    # report, else (the search) by the same figures computed cheaply (see _quick)
     if wc > plant.w_max_sampled * (1.0 + 1e-9):
         return _Attempt(
             wc, None, None, "sample rate",
@@ -527,8 +567,15 @@ def _attempt(plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | 
     else:
         phi = math.radians(need)
     gains = _solve(form, m, phi, wc, r)
-    report = _figures(plant, gains, cutoff)
-    if not report.stable:
+    report: RobustnessReport | None = None
+    if full:
+        report = _figures(plant, gains, cutoff)
+        stable, ms, crossings = report.stable, report.ms, 1
+        got_wc, got_pm = report.crossover_rad_s, report.phase_margin_deg
+    else:
+        stable, crossings, ms = _quick(plant, gains, cutoff)
+        got_wc, got_pm = wc, predicted
+    if not stable:
         if plant.rhp_poles:
             fastest = max(abs(p) for p in plant.rhp_poles)
             return _Attempt(
@@ -540,17 +587,16 @@ def _attempt(plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | 
         return _Attempt(
             wc, gains, cutoff, "stability",
             f"the loop closed for a crossover of {wc:.4g} rad/s is unstable (the loop gain "
-            f"crosses 1 again, at {report.crossover_rad_s:.4g} rad/s, or a resonance)",
+            "crosses 1 more than once, or a resonance)",
             report, slower=None,
         )  # fmt: skip
-    off_wc = abs(report.crossover_rad_s / wc - 1.0) > CROSSOVER_TOLERANCE
-    off_pm = abs(report.phase_margin_deg - predicted) > PHASE_TOLERANCE_DEG
-    if off_wc or off_pm:
+    off_wc = abs(got_wc / wc - 1.0) > CROSSOVER_TOLERANCE
+    off_pm = abs(got_pm - predicted) > PHASE_TOLERANCE_DEG
+    if off_wc or off_pm or crossings > 1:
         return _Attempt(
             wc, gains, cutoff, "stability",
             f"the loop designed for {wc:.4g} rad/s and {predicted:.1f} deg crosses over at "
-            f"{report.crossover_rad_s:.4g} rad/s with {report.phase_margin_deg:.1f} deg (another "
-            "crossover of the loop gain)",
+            f"{got_wc:.4g} rad/s with {got_pm:.1f} deg (another crossover of the loop gain)",
             report, slower=None,
         )  # fmt: skip
     if plant.output_limits != (None, None):
@@ -564,10 +610,10 @@ def _attempt(plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | 
                 f"({_bound(lim_lo)}, {_bound(lim_hi)})",
                 report,
             )  # fmt: skip
-    if ms_cap is not None and not report.ms <= ms_cap:
+    if ms_cap is not None and not ms <= ms_cap:
         return _Attempt(
             wc, gains, cutoff, "robustness",
-            f"Ms would be {report.ms:.3g} at {wc:.4g} rad/s, above {ms_cap:.3g}", report,
+            f"Ms would be {ms:.3g} at {wc:.4g} rad/s, above {ms_cap:.3g}", report,
         )  # fmt: skip
     return _Attempt(wc, gains, cutoff, None, "", report, predicted)
 
@@ -597,38 +643,58 @@ def _search_bounds(plant: _Plant) -> tuple[float, float]:
     return lo, max(hi, lo * 10.0)
 
 
-def _boundary(ok: Callable[[float], _Attempt], good: _Attempt, bad: float) -> _Attempt:
-    # bisect (on a log scale) between a feasible and an infeasible crossover
-    lo, hi = good.wc, bad
-    best = good
-    for _ in range(_BISECTIONS):
-        mid = math.sqrt(lo * hi)
-        a = ok(mid)
-        if a.limit is None:
-            best, lo = a, mid
-        else:
-            hi = mid
-    return best
+class _Judge:
+    # the design at a crossover, cheaply (the search) or by the robustness report (its result)
+    def __init__(self, plant: _Plant, form: str, pm: float, ms_cap: float | None) -> None:
+        self.plant, self.form, self.pm, self.ms_cap = plant, form, pm, ms_cap
+
+    def quick(self, wc: float) -> _Attempt:
+        return _attempt(self.plant, self.form, self.pm, wc, ms_cap=self.ms_cap, full=False)
+
+    def full(self, wc: float) -> _Attempt:
+        return _attempt(self.plant, self.form, self.pm, wc, ms_cap=self.ms_cap, full=True)
+
+    def boundary(self, good: _Attempt, bad: float) -> _Attempt | None:
+        # bisect (on a log scale) between a feasible and an infeasible crossover, then judge the
+        # feasible end by the report (or, failing that, the feasible grid point)
+        lo, hi = good.wc, bad
+        for _ in range(_BISECTIONS):
+            mid = math.sqrt(lo * hi)
+            if self.quick(mid).limit is None:
+                lo = mid
+            else:
+                hi = mid
+        for w in (lo, good.wc):
+            a = self.full(w)
+            if a.limit is None:
+                return a
+        return None
 
 
 def _fastest(
     plant: _Plant, form: str, pm: float, ms_cap: float | None
 ) -> tuple[_Attempt, _Attempt | None]:
     # the fastest feasible crossover (and the attempt just above it that failed, None if the
-    # top of the search was feasible)
-    def ok(w: float) -> _Attempt:
-        return _attempt(plant, form, pm, w, ms_cap=ms_cap)
-
+    # top of the search was feasible), searched from the top down
+    judge = _Judge(plant, form, pm, ms_cap)
     lo, hi = _search_bounds(plant)
     w = hi
     above: _Attempt | None = None
     while w >= lo:
-        a = ok(w)
+        a = judge.quick(w)
         if a.limit is None:
             if above is None:
-                return a, None
-            return _boundary(ok, a, above.wc), above
-        above = a
+                top = judge.full(w)
+                if top.limit is None:
+                    return top, None
+                above = top
+            else:
+                best = judge.boundary(a, above.wc)
+                if best is not None:
+                    return best, above
+                above = judge.full(w)
+        else:
+            above = a
         w /= _SEARCH_STEP
     assert above is not None
     raise InfeasibleDesignError(
@@ -643,24 +709,26 @@ def _neighbours(
 ) -> tuple[float | None, float | None]:
     # the largest feasible crossover below the one that failed, or (when its limit is a lower
     # bound, or nothing is below) the smallest above it; None where none is found
-    def ok(w: float) -> _Attempt:
-        return _attempt(plant, form, pm, w, ms_cap=None)
-
+    judge = _Judge(plant, form, pm, None)
     lo, hi = _search_bounds(plant)
     step = _SEARCH_STEP**2
     if failed.slower is not False:
         w, prev = failed.wc / step, failed.wc
         while w >= lo:
-            a = ok(w)
+            a = judge.quick(w)
             if a.limit is None:
-                return _boundary(ok, a, prev).wc, None
+                best = judge.boundary(a, prev)
+                if best is not None:
+                    return best.wc, None
             prev, w = w, w / step
     if failed.slower is not True:
         w, prev = failed.wc * step, failed.wc
         while w <= hi:
-            a = ok(w)
+            a = judge.quick(w)
             if a.limit is None:
-                return None, _boundary(ok, a, prev).wc
+                best = judge.boundary(a, prev)
+                if best is not None:
+                    return None, best.wc
             prev, w = w, w * step
     return None, None
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import math
+import re
+from pathlib import Path
 
 import pytest
 
@@ -155,8 +157,9 @@ def check_fopdt(plant: FOPDT, wc: float, pm: float, form: str) -> None:
             top = 84.0 if form == "pid" else 0.0
             assert delay_lag >= 180.0 - pm - 90.0 + top - 1e-6
         else:
-            # too little lag (a slow crossover), or the loop gain crossing 1 again
-            assert err.limit in ("phase", "stability")
+            # too little lag (a slow crossover), the loop gain crossing 1 again, or an Ms above
+            # the ceiling (much lead: the loop comes close to -1 beyond the crossover)
+            assert err.limit in ("phase", "stability", "robustness")
         if err.max_bandwidth_rad_s is not None:
             assert err.max_bandwidth_rad_s < wc
             wc = err.max_bandwidth_rad_s
@@ -402,3 +405,41 @@ def test_the_docstring_examples_run():
 
 def test_forms_are_the_documented_ones():
     assert FORMS == ("p", "pi", "pd", "pid")
+
+
+# --- the figures of the tuning guide ---------------------------------------------------------
+
+GUIDE = Path(__file__).resolve().parents[1] / "docs" / "guides" / "tuning.md"
+
+
+def _guide_section() -> str:
+    text = GUIDE.read_text()
+    return text[text.index("## Placing the crossover: tune_for") :]
+
+
+def test_the_guides_table_is_what_tune_for_gives():
+    rows = re.findall(
+        r"^\| (\w+) \| ([\d.]+) rad/s \| ([\d.]+) \| ([\w ]+) \|$", _guide_section(), re.M
+    )
+    assert {r[0] for r in rows} == set(LOOPS)
+    for name, wc, ms, stop in rows:
+        design = tune_for(name)
+        assert f"{design.crossover_rad_s:.3g}" == wc
+        assert f"{design.ms:.2f}" == ms
+        assert design.notes[0].startswith(
+            f"crossover chosen: the fastest that meets every limit ({stop}:"
+        )
+
+
+def test_the_guides_other_figures_are_what_tune_for_gives():
+    section = " ".join(_guide_section().split())
+    plant = FOPDT(gain=2.0, time_constant=1.0, delay=0.1)
+    design = tune_for(plant, bandwidth_rad_s=3.0, phase_margin_deg=60)
+    assert f"print(design) # {design} " in section
+    with pytest.raises(InfeasibleDesignError) as err:
+        tune_for("pendulum", bandwidth_rad_s=3.0)
+    low = err.value.min_bandwidth_rad_s
+    assert low is not None and f"needs at least {low:.2g} rad/s" in section
+    with pytest.raises(InfeasibleDesignError, match=re.escape("Ms would be 157 at 19.7 rad/s")):
+        tune_for(plant, bandwidth_rad_s=19.7)
+    assert "at 19.7 rad/s would have Ms 157" in section

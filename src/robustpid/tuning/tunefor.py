@@ -40,6 +40,7 @@ __all__ = [
     "FORMS",
     "LIMITS",
     "MAX_LEAD_DEG",
+    "MS_CEILING_FACTOR",
     "MS_LIMIT",
     "NYQUIST_FRACTION",
     "PHASE_TOLERANCE_DEG",
@@ -63,6 +64,10 @@ NYQUIST_FRACTION = 0.1
 #: With no bandwidth asked: the largest maximum sensitivity allowed for a phase margin of 45 deg
 #: or more (see :func:`ms_limit`).
 MS_LIMIT = 1.7
+#: With a bandwidth asked: the largest Ms accepted, as a multiple of :func:`ms_limit` (3.4 for a
+#: margin of 45 deg or more). A loop that meets the margin at its crossover but comes closer to
+#: -1 elsewhere (an FOPDT with 80 deg of lead: Ms 157, a gain margin of 0.1 dB) is refused.
+MS_CEILING_FACTOR = 2.0
 #: With no bandwidth asked: the most phase lead [deg] the PD or PID may give at the crossover. More
 #: lead puts the controller's zeros far below the crossover (70 deg: the PID's double zero at
 #: ``wc / 8.5``; 83 deg: ``wc / 86``) and the step response creeps to the setpoint on them.
@@ -80,7 +85,8 @@ LIMITS: dict[str, str] = {
     "unstable pole": "the crossover is too low to stabilise an unstable pole of the model",
     "actuator": "the command for a setpoint step would leave the actuator's output limits",
     "sample rate": "the crossover is above the loop's sample rate allows",
-    "robustness": "the maximum sensitivity Ms is above the limit (with no bandwidth asked)",
+    "robustness": "the maximum sensitivity Ms is above the limit (ms_limit with no bandwidth "
+    "asked, twice that with one)",
     "stability": "the loop closed at that crossover is unstable (another crossover of the "
     "loop gain, or a resonance)",
 }
@@ -511,7 +517,7 @@ def _command_peak(
 
 
 def _attempt(
-    plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | None, full: bool = True
+    plant: _Plant, form: str, pm: float, wc: float, *, choosing: bool, full: bool = True
 ) -> _Attempt:
     # the design at wc, and the first limit it breaks; with full, judged by the robustness
     # report, else (the search) by the same figures computed cheaply (see _quick)
@@ -534,13 +540,13 @@ def _attempt(
     if form == "p":
         predicted = 180.0 + arg
         phi = 0.0
-        if not predicted > 0 or (ms_cap is not None and predicted < pm):
+        if not predicted > 0 or (choosing and predicted < pm):
             return _Attempt(
                 wc, None, None, _lag_limit(plant, wc, predicted, 0.0),
                 f"under P alone the phase margin at {wc:.4g} rad/s would be {predicted:.1f} deg "
                 f"(the model's phase there is {arg:.1f} deg)",
             )  # fmt: skip
-    elif ms_cap is not None and need > MAX_LEAD_DEG and hi > MAX_LEAD_DEG:
+    elif choosing and need > MAX_LEAD_DEG and hi > MAX_LEAD_DEG:
         return _Attempt(
             wc, None, None, _lag_limit(plant, wc, need, MAX_LEAD_DEG),
             f"a phase margin of {pm:g} deg at {wc:.4g} rad/s needs {need:.1f} deg of phase lead "
@@ -610,10 +616,14 @@ def _attempt(
                 f"({_bound(lim_lo)}, {_bound(lim_hi)})",
                 report,
             )  # fmt: skip
-    if ms_cap is not None and not ms <= ms_cap:
+    ms_cap = ms_limit(pm) if choosing else MS_CEILING_FACTOR * ms_limit(pm)
+    if not ms <= ms_cap:
+        rule = "a chosen crossover's limit" if choosing else "the ceiling for any crossover"
         return _Attempt(
             wc, gains, cutoff, "robustness",
-            f"Ms would be {ms:.3g} at {wc:.4g} rad/s, above {ms_cap:.3g}", report,
+            f"Ms would be {ms:.3g} at {wc:.4g} rad/s, above {ms_cap:.3g} ({rule}: the loop "
+            "would come that close to -1 elsewhere)",
+            report,
         )  # fmt: skip
     return _Attempt(wc, gains, cutoff, None, "", report, predicted)
 
@@ -645,14 +655,14 @@ def _search_bounds(plant: _Plant) -> tuple[float, float]:
 
 class _Judge:
     # the design at a crossover, cheaply (the search) or by the robustness report (its result)
-    def __init__(self, plant: _Plant, form: str, pm: float, ms_cap: float | None) -> None:
-        self.plant, self.form, self.pm, self.ms_cap = plant, form, pm, ms_cap
+    def __init__(self, plant: _Plant, form: str, pm: float, choosing: bool) -> None:
+        self.plant, self.form, self.pm, self.choosing = plant, form, pm, choosing
 
     def quick(self, wc: float) -> _Attempt:
-        return _attempt(self.plant, self.form, self.pm, wc, ms_cap=self.ms_cap, full=False)
+        return _attempt(self.plant, self.form, self.pm, wc, choosing=self.choosing, full=False)
 
     def full(self, wc: float) -> _Attempt:
-        return _attempt(self.plant, self.form, self.pm, wc, ms_cap=self.ms_cap, full=True)
+        return _attempt(self.plant, self.form, self.pm, wc, choosing=self.choosing, full=True)
 
     def boundary(self, good: _Attempt, bad: float) -> _Attempt | None:
         # bisect (on a log scale) between a feasible and an infeasible crossover, then judge the
@@ -671,12 +681,10 @@ class _Judge:
         return None
 
 
-def _fastest(
-    plant: _Plant, form: str, pm: float, ms_cap: float | None
-) -> tuple[_Attempt, _Attempt | None]:
+def _fastest(plant: _Plant, form: str, pm: float) -> tuple[_Attempt, _Attempt | None]:
     # the fastest feasible crossover (and the attempt just above it that failed, None if the
     # top of the search was feasible), searched from the top down
-    judge = _Judge(plant, form, pm, ms_cap)
+    judge = _Judge(plant, form, pm, True)
     lo, hi = _search_bounds(plant)
     w = hi
     above: _Attempt | None = None
@@ -709,7 +717,7 @@ def _neighbours(
 ) -> tuple[float | None, float | None]:
     # the largest feasible crossover below the one that failed, or (when its limit is a lower
     # bound, or nothing is below) the smallest above it; None where none is found
-    judge = _Judge(plant, form, pm, None)
+    judge = _Judge(plant, form, pm, False)
     lo, hi = _search_bounds(plant)
     step = _SEARCH_STEP**2
     if failed.slower is not False:
@@ -797,7 +805,9 @@ def tune_for(
     InfeasibleDesignError
         When the request cannot be met: the message names the limit (``error.limit``, one of
         :data:`LIMITS`: the delay, the model's phase, an unstable pole, the actuator, the sample
-        rate, stability) and the largest feasible crossover below the one asked
+        rate, stability, robustness: an Ms above twice :func:`ms_limit`, where the loop meets
+        the margin at its crossover but comes close to -1 elsewhere) and the largest feasible
+        crossover below the one asked
         (``error.max_bandwidth_rad_s``), or the smallest above it where none is below
         (``error.min_bandwidth_rad_s``: an unstable pole).
     TypeError, ValueError
@@ -823,7 +833,7 @@ def tune_for(
     plant = _plant(model, rate_hz, output_limits, step)
     notes: list[str] = []
     if wc_asked is None:
-        a, above = _fastest(plant, form, pm, ms_limit(pm))
+        a, above = _fastest(plant, form, pm)
         if above is None and plant.rate_hz is None and plant.model.delay == 0:
             raise ValueError(
                 "bandwidth_rad_s: nothing in the model limits the crossover (no dead time, no "
@@ -833,7 +843,7 @@ def tune_for(
         stop = "the top of the search" if above is None else f"{above.limit}: {above.reason}"
         notes.append(f"crossover chosen: the fastest that meets every limit ({stop})")
     else:
-        a = _attempt(plant, form, pm, wc_asked, ms_cap=None)
+        a = _attempt(plant, form, pm, wc_asked, choosing=False)
         if a.limit is not None:
             below, above_wc = _neighbours(plant, form, pm, a)
             if below is not None:

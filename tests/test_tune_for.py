@@ -3,6 +3,7 @@ report; the limits that stop a request; the rigs' loops closed with the gains.""
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import re
@@ -338,9 +339,24 @@ def test_a_reverse_acting_loop_is_designed_on_the_negated_model():
     check_meets(design, 60.0, 60.0)
     run = run_pid(spec, design.gains(), duration=0.5)
     assert run.output(spec.measurement)[-1] == pytest.approx(spec.step_size, rel=0.02)
-    # the same model given alone is refused: its gain is negative
-    with pytest.raises(ValueError, match="negative"):
-        tune_for(spec.model, bandwidth_rad_s=60.0)
+    # the same model given alone: the same gains, for a reverse-acting PID
+    alone = tune_for(spec.model, bandwidth_rad_s=60.0, form="pi", output_limits=(-5.0, 1.0))
+    assert alone.direction == "reverse" and alone.pid_kwargs()["direction"] == "reverse"
+    assert (alone.kp, alone.ki) == pytest.approx((design.kp, design.ki), rel=1e-9)
+    assert alone.output_limits == (-5.0, 1.0)  # the actuator's, as given
+    assert str(alone).endswith('output_limits=(-5.0, 1.0), direction="reverse")')
+    assert design.direction == "direct"  # the rig's loop negates the signals itself
+    if "direction" in inspect.signature(PID).parameters:  # the PID's reverse action
+        direct = model_loop(spec.model, rate_hz=1000.0)
+        run = run_pid(direct, alone.gains(), duration=0.5, direction="reverse")
+        assert run.output(direct.measurement)[-1] == pytest.approx(direct.step_size, rel=0.02)
+
+
+def test_a_reverse_acting_model_s_actuator_limit_is_in_the_actuator_s_frame():
+    # a positive step of a negative-gain process needs a negative command
+    with pytest.raises(InfeasibleDesignError, match=r"span \[-") as err:
+        tune_for(FOPDT(-2.0, 1.0, 0.1), bandwidth_rad_s=3.0, output_limits=(0.0, 10.0))
+    assert err.value.limit == "actuator" and "output limits (0, 10)" in str(err.value)
 
 
 # --- arguments ----------------------------------------------------------------------------------
@@ -385,7 +401,6 @@ def test_bad_arguments_are_refused_with_their_name(kwargs, error, match):
         ("no_such_rig", ValueError, "unknown loop"),
         (control.tf([1.0], [1.0, 1.0], 0.01), ValueError, "continuous-time"),
         (control.ss([[-1.0]], [[1.0, 1.0]], [[1.0]], [[0.0, 0.0]]), ValueError, "single-input"),
-        (FOPDT(-1.0, 1.0, 0.1), ValueError, "negative"),
         (Model((1.0,), (1.0, math.inf)), ValueError, "finite"),
     ],
 )

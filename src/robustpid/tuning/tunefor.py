@@ -183,7 +183,11 @@ class Design:
     notes : tuple of str
         What the design chose or could not do (the P form's phase margin, a chosen crossover).
     model : Model
-        The model designed on (a reverse-acting rig loop's negated).
+        The model designed on: the one given, negated for a negative gain (and for a rig's
+        reverse-acting loop, whose loop negates the signals).
+    direction : {"direct", "reverse"}
+        ``"reverse"`` for a model whose gain is negative: the gains are those of the negated
+        loop, for ``PID(..., direction="reverse")`` (in :meth:`pid_kwargs`).
     """
 
     kp: float
@@ -202,6 +206,7 @@ class Design:
     feedforward: float = 0.0
     notes: tuple[str, ...] = ()
     model: Model | None = field(default=None, repr=False, compare=False)
+    direction: str = "direct"
 
     def gains(self) -> PIDGains:
         """The gains as :class:`~robustpid.tuning.models.PIDGains` (for the tuning functions)."""
@@ -217,8 +222,9 @@ class Design:
     def pid_kwargs(self) -> dict[str, Any]:
         """Keywords for :class:`robustpid.PID`: ``PID(**design.pid_kwargs())``.
 
-        The gains, the derivative cutoff when there is a derivative, and the output limits and
-        feed-forward where the model knows them (a rig's loop).
+        The gains, the derivative cutoff when there is a derivative, the output limits and
+        feed-forward where the model knows them (a rig's loop), and ``direction="reverse"`` for
+        a model whose gain is negative.
         """
         out: dict[str, Any] = {"kp": self.kp, "ki": self.ki, "kd": self.kd}
         if self.d_cutoff_hz is not None:
@@ -227,6 +233,8 @@ class Design:
             out["output_limits"] = self.output_limits
         if self.feedforward != 0.0:
             out["feedforward"] = self.feedforward
+        if self.direction != "direct":
+            out["direction"] = self.direction
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -251,6 +259,7 @@ class Design:
             "output_limits": list(self.output_limits),
             "feedforward": self.feedforward,
             "notes": list(self.notes),
+            "direction": self.direction,
             "pid_kwargs": {
                 k: list(v) if isinstance(v, tuple) else v for k, v in self.pid_kwargs().items()
             },
@@ -262,6 +271,8 @@ class Design:
         for key, value in self.pid_kwargs().items():
             if isinstance(value, tuple):
                 text = "(" + ", ".join("None" if v is None else _short(v) for v in value) + ")"
+            elif isinstance(value, str):
+                text = f'"{value}"'
             else:
                 text = _short(value)
             parts.append(f"{key}={text}")
@@ -284,6 +295,9 @@ class _Plant:
     gain_sign: float  # angle of the leading coefficient ratio [rad]: 0 or pi
     offset_deg: float  # added to the factors' phase sum: the low-frequency anchor
     pade: tuple[np.ndarray, np.ndarray] = (np.ones(1), np.ones(1))  # the report's Pade model
+    # a process whose gain is negative: designed negated (its limits and operating command
+    # too), for a PID run with direction="reverse"
+    reverse: bool = False
 
     @property
     def w_max_sampled(self) -> float:
@@ -382,17 +396,17 @@ def _plant(
     n_rhp_real = sum(1 for p in rhp if abs(p.imag) <= 1e-9 * scale)
     k_num, c_num = _lowest(base.num)
     k_den, c_den = _lowest(base.den)
-    if (c_num / c_den) * (-1.0) ** n_rhp_real < 0:
-        raise ValueError(
-            "model: its gain is negative (a reverse-acting loop: more command, less output); "
-            "design on the negated model and run the PID reverse acting"
-        )
+    reverse = (c_num / c_den) * (-1.0) ** n_rhp_real < 0
+    if reverse:  # more command, less output: the negated loop, with the actuator's frame
+        base = Model(tuple(-c for c in base.num), base.den, base.delay, base.name)
+        lims = _negated(lims)
+        u0 = -u0
     lead_num, lead_den = base.num[0], base.den[0]
     sign = 0.0 if lead_num / lead_den > 0 else math.pi
     # the low-frequency anchor: G ~ c s^k, arg = 90 k deg, and -180 deg for each real
     # unstable pole (1 / (s - a) starts at -180 and rises to -90)
     anchor = 90.0 * (k_num - k_den) - 180.0 * n_rhp_real
-    plant = _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, 0.0)
+    plant = _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, 0.0, reverse=reverse)
     small = 1e-9 * min(plant.scales())
     raw = plant.phase_deg(small, delay=False)
     offset = 360.0 * round((anchor - raw) / 360.0)
@@ -401,7 +415,7 @@ def _plant(
         np.atleast_1d(np.squeeze(lti.num[0][0])).astype(float),
         np.atleast_1d(np.squeeze(lti.den[0][0])).astype(float),
     )
-    return _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, offset, pade)
+    return _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, offset, pade, reverse)
 
 
 # --- one design at one crossover -------------------------------------------------------------
@@ -609,6 +623,9 @@ def _attempt(
         u_lo, u_hi = _command_peak(plant, gains, cutoff, wc)
         lim_lo, lim_hi = plant.output_limits
         if (lim_hi is not None and u_hi > lim_hi) or (lim_lo is not None and u_lo < lim_lo):
+            if plant.reverse:  # said in the actuator's own frame
+                u_lo, u_hi = -u_hi, -u_lo
+                lim_lo, lim_hi = _negated((lim_lo, lim_hi))
             return _Attempt(
                 wc, gains, cutoff, "actuator",
                 f"a setpoint step of {plant.step:.4g} asks the command to span "
@@ -626,6 +643,12 @@ def _attempt(
             report,
         )  # fmt: skip
     return _Attempt(wc, gains, cutoff, None, "", report, predicted)
+
+
+def _negated(lims: tuple[float | None, float | None]) -> tuple[float | None, float | None]:
+    # the limits of -u: (-high, -low)
+    lo, hi = lims
+    return (None if hi is None else 0.0 - hi, None if lo is None else 0.0 - lo)
 
 
 def _bound(v: float | None) -> str:
@@ -775,9 +798,10 @@ def tune_for(
         or its :class:`~robustpid.tuning.loops.LoopSpec` (the linearised model, the controller
         rate, the actuator's limits, the operating command and the rig's setpoint step), a
         :class:`~robustpid.tuning.models.Model`, a FOPDT or IPDT, or a continuous-time SISO
-        python-control ``TransferFunction`` or ``StateSpace``. Its gain must be positive (more
-        command, more output; an unstable model's sign at high frequency); a rig's
-        reverse-acting loop is negated as its loop negates the signals.
+        python-control ``TransferFunction`` or ``StateSpace``. A model whose gain is negative
+        (less output for more command: the static gain's sign, an unstable model's at high
+        frequency) is designed negated, for a reverse-acting PID (:attr:`Design.direction`); a
+        rig's reverse-acting loop is negated as its loop negates the signals.
     bandwidth_rad_s : float or None
         The gain crossover asked [rad/s], finite and > 0; ``None``: the fastest (see above).
     phase_margin_deg : float
@@ -811,7 +835,7 @@ def tune_for(
         (``error.max_bandwidth_rad_s``), or the smallest above it where none is below
         (``error.min_bandwidth_rad_s``: an unstable pole).
     TypeError, ValueError
-        For an argument of the wrong type or out of range, or a model with a negative gain.
+        For an argument of the wrong type or out of range.
 
     Examples
     --------
@@ -867,6 +891,12 @@ def tune_for(
             f"form p sets only the gain: the phase margin is {rep.phase_margin_deg:.1f} deg "
             f"(asked {pm:g} deg)"
         )
+    limits_given = _negated(plant.output_limits) if plant.reverse else plant.output_limits
+    if plant.reverse:
+        notes.append(
+            "the model's gain is negative: the gains are the negated loop's, for "
+            'PID(..., direction="reverse")'
+        )
     gm_db = 20.0 * math.log10(rep.gain_margin) if math.isfinite(rep.gain_margin) else math.inf
     grm = rep.gain_reduction_margin
     grm_db = 20.0 * math.log10(grm) if grm > 0 else None
@@ -883,8 +913,9 @@ def tune_for(
         requested_crossover_rad_s=a.wc,
         requested_phase_margin_deg=pm,
         gain_reduction_margin_db=grm_db,
-        output_limits=plant.output_limits,
-        feedforward=plant.u0,
+        output_limits=limits_given,
+        feedforward=-plant.u0 if plant.reverse else plant.u0,
         notes=tuple(notes),
         model=plant.model,
+        direction="reverse" if plant.reverse else "direct",
     )

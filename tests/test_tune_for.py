@@ -6,6 +6,7 @@ from __future__ import annotations
 import inspect
 import json
 import math
+import pickle
 import re
 from pathlib import Path
 
@@ -72,6 +73,7 @@ def check_meets(design: Design, wc: float, pm: float) -> None:
     report = robustness_report(
         design.model, design.gains(), derivative_cutoff_hz=design.d_cutoff_hz, duration=span
     )
+    assert design.report(duration=span).ms == report.ms
     assert report.stable
     assert report.crossover_rad_s == pytest.approx(design.crossover_rad_s, rel=1e-9)
     assert report.ms == pytest.approx(design.ms, rel=1e-9)
@@ -296,6 +298,14 @@ def test_the_actuator_stops_a_crossover_whose_step_saturates():
     assert design.kp * spec.step_size <= spec.output_limits[1]
     # a smaller step is allowed faster
     assert tune_for(spec, bandwidth_rad_s=250.0, form="pi", step=5.0).kp > 0
+
+
+def test_the_error_survives_pickling_with_its_figures():
+    with pytest.raises(InfeasibleDesignError) as err:
+        tune_for(FOPDT(1.0, 1.0, 1.0), bandwidth_rad_s=5.0)
+    back = pickle.loads(pickle.dumps(err.value))
+    assert isinstance(back, ValueError) and str(back) == str(err.value)
+    assert (back.limit, back.max_bandwidth_rad_s) == ("delay", err.value.max_bandwidth_rad_s)
 
 
 def test_no_limit_means_a_bandwidth_must_be_given():

@@ -125,6 +125,13 @@ class InfeasibleDesignError(ValueError):
         self.max_bandwidth_rad_s = max_bandwidth_rad_s
         self.min_bandwidth_rad_s = min_bandwidth_rad_s
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        # pickled whole (a worker process's error reaches its caller with its figures)
+        return (
+            type(self),
+            (str(self), self.limit, self.max_bandwidth_rad_s, self.min_bandwidth_rad_s),
+        )
+
 
 def ms_limit(phase_margin_deg: float) -> float:
     """The largest Ms :func:`tune_for` accepts when it picks the crossover itself.
@@ -217,6 +224,21 @@ class Design:
             f"tune_for({self.form}, {self.requested_crossover_rad_s:.4g} rad/s, "
             f"{self.requested_phase_margin_deg:g} deg)",
             self.notes,
+        )
+
+    def report(self, **options: Any) -> RobustnessReport:
+        """The full robustness report of the gains on :attr:`model`, with its time responses.
+
+        Parameters
+        ----------
+        **options
+            Further keywords of :func:`~robustpid.tuning.report.robustness_report`
+            (``step_size``, ``duration``, ...); the derivative cutoff is the design's.
+        """
+        if self.model is None:
+            raise ValueError("the design carries no model to report on")
+        return robustness_report(
+            self.model, self.gains(), derivative_cutoff_hz=self.d_cutoff_hz, **options
         )
 
     def pid_kwargs(self) -> dict[str, Any]:

@@ -10,12 +10,13 @@ rest is fixed by a documented choice.
 - ``"pi"``: ``C = kp (1 + 1/(Ti s))``; ``Ti`` sets the phase (between -90 and 0 deg).
 - ``"pd"``: ``C = kp + kd s / (1 + s / wf)``; ``kd`` sets the phase (0 to ``90 - atan(wc/wf)``).
 - ``"pid"``: ``C = kp (1 + 1/(Ti s) + Td s / (1 + s / wf))`` with ``Ti = 4 Td``
-  (:data:`TI_OVER_TD`: the two zeros of the unfiltered PID coincide at ``-1/(2 Td)``, the
-  classical choice of Ziegler and Nichols' PID and of Åström–Hägglund's loop shaping); ``Td``
-  sets the phase (-90 to ``90 - atan(wc/wf)`` deg), ``kp`` the gain.
+  (:data:`TI_OVER_TD`: the two zeros of the unfiltered PID coincide at ``-1/(2 Td)``; the
+  ratio of the Ziegler–Nichols PID rules, and the usual one of frequency-domain PID design);
+  ``Td`` sets the phase (-90 to ``90 - atan(wc/wf)`` deg), ``kp`` the gain.
 
 The derivative filter's cutoff is ``wf = 10 wc`` (:data:`FILTER_RATIO`), at most half the
-Nyquist frequency of the loop's sample rate where the model knows it (``rate_hz / 4`` [Hz]).
+Nyquist frequency of the loop's sample rate where the model knows it (``rate_hz / 4`` [Hz]); a
+rig loop's own derivative cutoff is not used, the design sets it.
 The gains are those of :class:`robustpid.PID` (parallel form: ``ki = kp / Ti``, ``kd = kp Td``)
 and the achieved figures are :func:`~robustpid.tuning.report.robustness_report`'s.
 """
@@ -227,7 +228,7 @@ class Design:
         )
 
     def report(self, **options: Any) -> RobustnessReport:
-        """The full robustness report of the gains on :attr:`model`, with its time responses.
+        """The full robustness report of the gains on ``model``, with its time responses.
 
         Parameters
         ----------

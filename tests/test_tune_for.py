@@ -281,6 +281,10 @@ def test_the_sample_rate_stops_a_crossover_near_nyquist():
         tune_for(plant, bandwidth_rad_s=100.0, rate_hz=100.0)
     assert err2.value.limit == "sample rate"
     assert tune_for(plant, bandwidth_rad_s=100.0).crossover_rad_s == pytest.approx(100, rel=0.05)
+    # with no bandwidth asked, a lag without delay crosses over at the sample-rate limit
+    top = tune_for(plant, rate_hz=100.0)
+    assert top.requested_crossover_rad_s == pytest.approx(0.1 * math.pi * 100.0)
+    assert "(sample rate:" in top.notes[0]
     # the derivative filter is clipped to a quarter of the rate
     d = tune_for(plant, bandwidth_rad_s=30.0, rate_hz=100.0)
     assert d.d_cutoff_hz == pytest.approx(25.0)

@@ -887,7 +887,15 @@ def tune_for(
                 "sample rate, no actuator limit stops it up to "
                 f"{a.wc:.3g} rad/s): give bandwidth_rad_s, or rate_hz or output_limits"
             )
-        stop = "the top of the search" if above is None else f"{above.limit}: {above.reason}"
+        if above is not None:
+            stop = f"{above.limit}: {above.reason}"
+        elif plant.rate_hz is not None and a.wc >= plant.w_max_sampled * (1.0 - 1e-9):
+            stop = (
+                f"sample rate: {NYQUIST_FRACTION:g} of the Nyquist frequency of the "
+                f"{plant.rate_hz:g} Hz loop"
+            )
+        else:
+            stop = "the top of the search"
         notes.append(f"crossover chosen: the fastest that meets every limit ({stop})")
     else:
         a = _attempt(plant, form, pm, wc_asked, choosing=False)

@@ -48,6 +48,7 @@ PUBLIC = (
     "robustpid.controllers",
     "robustpid.analysis",
     "robustpid.batch",
+    "robustpid.filters",
     "robustpid.sim.mujoco_bridge",
 )
 #: Code spans that look like names but are not robustpid's API (symbols, the write-up's and
@@ -66,6 +67,10 @@ NOT_API = {
     "inf": "a float value",
     "null": "JSON's null",
     "ln": "a formula: the natural logarithm",
+    "exp": "a formula: the exponential",
+    "L": "a symbol: a process's dead time",
+    "T": "a symbol: a process's time constant",
+    "TypeError": "Python's exception",
     "quadrotor_gusts.png": "a file that bench quadrotor --plots writes",
     "quadrotor_gust_G.png": "the files that bench quadrotor --plots writes, one per gust level",
 }

@@ -12,7 +12,9 @@ imported only by the functions that use them).
   (flagged aggressive), pole placement;
 - :mod:`~robustpid.tuning.report`: margins, Ms, bandwidth, step and load responses;
 - :mod:`~robustpid.tuning.manual`: the four-step guided procedure;
-- :mod:`~robustpid.tuning.plants`: :func:`tune_plant` for the pendulum, altitude and DC motor.
+- :mod:`~robustpid.tuning.plants`: :func:`tune_plant` for the pendulum, altitude and DC motor;
+- :mod:`~robustpid.tuning.tunefor`: :func:`tune_for`, gains that place the gain crossover and
+  the phase margin.
 """
 
 import importlib
@@ -56,6 +58,7 @@ if TYPE_CHECKING:
         simc,
         ultimate_rule,
     )
+    from robustpid.tuning.tunefor import Design, InfeasibleDesignError, tune_for
 
 # name -> submodule: the names are imported when first used, so that ``robustpid tune``'s
 # parser (robustpid.tuning.command, standard library) does not load numpy for every command
@@ -101,6 +104,9 @@ _EXPORTS = {
     "pole_placement_unstable_second_order": "rules",
     "simc": "rules",
     "ultimate_rule": "rules",
+    "Design": "tunefor",
+    "InfeasibleDesignError": "tunefor",
+    "tune_for": "tunefor",
 }
 
 
@@ -121,10 +127,12 @@ __all__ = [
     "FOPDT",
     "IPDT",
     "PROMISED_MS",
+    "Design",
     "ExperimentFailedError",
     "Fit",
     "GuidedResult",
     "IdentifiedModel",
+    "InfeasibleDesignError",
     "LinearPlant",
     "LogTuning",
     "LoopSpec",
@@ -155,6 +163,7 @@ __all__ = [
     "run_pid",
     "simc",
     "step_test",
+    "tune_for",
     "tune_from_log",
     "tune_plant",
     "ultimate_point",

@@ -77,6 +77,13 @@ def write_ulog(
     return path
 
 
+def _q_yaw_roll(yaw: float, roll: float) -> tuple[float, float, float, float]:
+    # q_z(yaw) * q_x(roll), scalar first (Z-Y-X Euler angles: yaw, pitch 0, roll)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    return (cy * cr, cy * sr, sy * sr, sy * cr)
+
+
 def px4_log(
     path: Path,
     *,
@@ -102,6 +109,14 @@ def px4_log(
         (start + k * 20_000, (motors_us,) * 4 + (0.0,) * 4) for k in range(int(seconds * 50))
     ]
     raw = [(s, 0.01 * k, 0.02 * k) for k, s in enumerate(stamps[::25])]
+    # attitude at 50 Hz: roll 0.1 sin(t) under a yaw that turns 1.5 times (through +-pi)
+    att, att_sp = [], []
+    for k in range(int(seconds * 50)):
+        tk = k / 50.0
+        stamp = start + round(tk * 1e6)
+        yaw = 3 * math.pi * tk / seconds
+        att.append((stamp, _q_yaw_roll(yaw, 0.1 * math.sin(tk))))
+        att_sp.append((stamp, _q_yaw_roll(yaw, 0.1 * math.sin(tk + 0.05))))
     topics = {
         ("vehicle_rates_setpoint", 0): (
             [("uint64_t", "timestamp"), ("float", "roll"), ("float", "pitch"), ("float", "yaw")],
@@ -112,6 +127,11 @@ def px4_log(
         ("actuator_outputs", 0): ([("uint64_t", "timestamp"), ("float[8]", "output")], outputs),
         ("sensor_gyro", 0): ([("uint64_t", "timestamp"), ("float", "x"), ("float", "y")], raw),
         ("sensor_gyro", 1): ([("uint64_t", "timestamp"), ("float", "x"), ("float", "y")], raw),
+        ("vehicle_attitude", 0): ([("uint64_t", "timestamp"), ("float[4]", "q")], att),
+        ("vehicle_attitude_setpoint", 0): (
+            [("uint64_t", "timestamp"), ("float[4]", "q_d")],
+            att_sp,
+        ),
     }
     params = {
         "MC_ROLLRATE_P": 0.15,

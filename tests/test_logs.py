@@ -173,9 +173,24 @@ def test_px4_rate_loop_gains_scale_p_i_d_by_k(tmp_path: Path) -> None:
     assert loop.gains == pytest.approx({"kp": 0.3, "ki": 0.4, "kd": 0.006, "kff": 0.0}, rel=1e-6)
     assert loop.units == "rad/s" and loop.rate_hz == pytest.approx(250.0, rel=1e-3)
     assert loop_signals(table, "pitch").gains == pytest.approx({"kp": 0.14})
-    assert loop_names(table) == ["roll", "pitch", "yaw"]
+    assert loop_names(table)[:3] == ["roll", "pitch", "yaw"]
     with pytest.raises(ValueError, match=r"no loop 'roll_rate'.*roll, pitch, yaw"):
         loop_signals(table, "roll_rate")
+
+
+def test_px4_attitude_loops_from_quaternions(tmp_path: Path) -> None:
+    table = read_log(logfiles.px4_log(tmp_path / "f.ulg", armed=True, motors_us=1500))
+    roll = loop_signals(table, "roll_angle")
+    assert roll.units == "rad" and roll.gains == pytest.approx({"kp": 6.5})
+    assert roll.sources == {
+        "setpoint": "vehicle_attitude_setpoint.roll",
+        "measurement": "vehicle_attitude.roll",
+    }
+    assert np.allclose(roll.measurement, 0.1 * np.sin(roll.t_s), atol=1e-6)
+    assert np.allclose(roll.setpoint, 0.1 * np.sin(roll.t_s + 0.05), atol=1e-6)
+    yaw = loop_signals(table, "yaw_angle")  # 1.5 turns: unwrapped, no jump at +-pi
+    assert np.allclose(yaw.measurement, 3 * np.pi * yaw.t_s / 20.0, atol=1e-5)
+    assert "roll_angle" in loop_names(table)
 
 
 def test_a_vehicle_that_never_armed_did_not_fly(tmp_path: Path) -> None:

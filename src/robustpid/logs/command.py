@@ -422,8 +422,8 @@ def add_log_options(tune: argparse.ArgumentParser) -> None:
         "--log",
         metavar="LOG",
         help=(
-            "tune from a flight log instead of a plant (a .ulg, an .mcap, a ROS 2 bag or "
-            "robustpid's CSV): identify the plant from the closed-loop data with the "
+            "tune from a flight log instead of a plant (a .ulg, an .mcap, a ROS 2 bag or a "
+            "CSV): identify the plant from the closed-loop data with the "
             "controller's gains, propose gains and judge both sets; exit status 1, with the "
             "reason, when the log cannot identify it (not flown, not excited)"
         ),

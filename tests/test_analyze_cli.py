@@ -315,3 +315,14 @@ def test_tune_log_refuses_what_does_not_apply(
 ) -> None:
     one_line_error(*run(argv, capsys)[::2], *words)
     assert fake_fromlog == []
+
+
+def test_the_help_gives_the_defaults_and_exit_statuses(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, err = run(["analyze", "--help"], capsys)
+    assert status == 0 and err == ""
+    flat = " ".join(out.split())
+    assert "(default: all)" in flat and "exit status:" in flat and "130, 143" in flat
+    assert "cannot be read" in flat
+    status, out, _ = run(["tune", "--help"], capsys)
+    flat = " ".join(out.split())
+    assert status == 0 and "--log LOG" in flat and "--log only" in flat

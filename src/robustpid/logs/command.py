@@ -471,7 +471,15 @@ def uses_log(args: argparse.Namespace) -> bool:
     args : argparse.Namespace
         ``tune``'s parsed arguments.
     """
-    return args.plant is None or any(getattr(args, k, None) is not None for k in _LOG_DESTS)
+    if any(getattr(args, k, None) is not None for k in _LOG_DESTS):
+        return True
+    # no plant: a log's tuning (which asks for --log), unless another mode of tune has no plant
+    # either (the tuning page's --fopdt model)
+    return (
+        args.plant is None
+        and getattr(args, "fopdt", None) is None
+        and not getattr(args, "web", False)
+    )
 
 
 def tune_log_command(args: argparse.Namespace) -> int:
@@ -495,6 +503,9 @@ def tune_log_command(args: argparse.Namespace) -> int:
         raise UsageError(f"{given} applies to --log only, not to a plant ({args.plant})")
     if args.plant is not None:
         raise UsageError(f"name a plant ({args.plant}) or --log, not both")
+    for dest in ("web", "fopdt"):  # the tuning page's options, where tune has them
+        if getattr(args, dest, None) not in (None, False):
+            raise UsageError(f"--{dest} is for a plant's loop, not for --log")
     for dest, flag in (
         ("loop", "--loop"),
         ("rule", "--rule"),

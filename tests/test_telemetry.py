@@ -305,6 +305,76 @@ def test_the_buffer_is_bounded_and_drops_the_oldest_with_a_count(tmp_path: Path)
     assert times == pytest.approx([0.0] + [k * 0.001 for k in range(901, 1001)])
 
 
+class FailingCsv(CsvWriter):
+    """A CSV writer whose disk fills after ``ok`` ticks."""
+
+    def __init__(self, path: Path, ok: int) -> None:
+        self.ok = ok
+        super().__init__(path)
+
+    def _write(self, loop: str, tick: tuple[Any, ...]) -> None:
+        if self.ok <= 0:
+            raise OSError(28, "No space left on device")
+        self.ok -= 1
+        super()._write(loop, tick)
+
+
+def test_a_failing_writer_never_reaches_the_tick_and_close_says_so(tmp_path: Path) -> None:
+    rec = Recorder(FailingCsv(tmp_path / "f.csv", ok=30))
+    pid = run_pid(rec, 100)
+    assert rec.flush(5.0) is False  # the error is known by now
+    loop = rec.loop("speed", pid)
+    for k in range(100):  # recording goes on, the ticks are counted as dropped
+        loop.record(1.0 + k * 0.001, 0.5, 0.0, 0.001)
+    with pytest.raises(OSError, match="No space left on device"):
+        rec.close()
+    assert rec.written == 30 and rec.dropped == 170
+    _, rows = read_csv(tmp_path / "f.csv")
+    assert len(rows) == 30
+
+
+def test_close_returns_while_another_thread_still_records(tmp_path: Path) -> None:
+    import threading
+
+    rec = Recorder(tmp_path / "busy.mcap", capacity=50)
+    pid = PID(1.0)
+    loop = rec.loop("x", pid)
+    stop = threading.Event()
+
+    def busy() -> None:
+        k = 0
+        while not stop.is_set():
+            loop.record(k * 0.001, 0.0, 0.0, 0.001)
+            k += 1
+
+    worker = threading.Thread(target=busy)
+    worker.start()
+    try:
+        time.sleep(0.1)
+        closer = threading.Thread(target=rec.close)
+        closer.start()
+        closer.join(20.0)
+        assert not closer.is_alive()  # the writer's thread does not chase the producer
+    finally:
+        stop.set()
+        worker.join()
+    ticks, _, _ = read_mcap(tmp_path / "busy.mcap")
+    assert len(ticks["/robustpid/x"]) == rec.written > 0
+
+
+def test_when_full_wait_loses_nothing_from_a_producer_faster_than_the_writer(
+    tmp_path: Path,
+) -> None:
+    with Recorder(tmp_path / "w.csv", capacity=64, when_full="wait") as rec:
+        pid = run_pid(rec, 3000)  # a tight loop: far faster than the writer
+    assert (rec.recorded, rec.written, rec.dropped) == (3000, 3000, 0)
+    _, rows = read_csv(tmp_path / "w.csv")
+    assert [float(r["t_s"]) for r in rows] == pytest.approx([k * 0.001 for k in range(3000)])
+    assert float(rows[-1]["command"]) == pid.last_output
+    with pytest.raises(ValueError, match="when_full"):
+        Recorder(tmp_path / "x.csv", when_full="block")
+
+
 def test_close_flushes_and_is_idempotent_and_a_context_manager(tmp_path: Path) -> None:
     path = tmp_path / "c.csv"
     rec = Recorder(path, flush_s=3600.0)

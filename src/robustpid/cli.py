@@ -166,7 +166,11 @@ def _recorded_run(args: argparse.Namespace, sim: Any, x0: Any, seconds: float) -
         "physics_hz": sim.physics_hz,
         "rig": dataclasses.asdict(rig) if dataclasses.is_dataclass(rig) else repr(rig),
     }
-    with _files.atomic_path(args.record) as tmp, Recorder(tmp, config=config) as rec:
+    # a simulation has no deadline: its ticks wait for the writer instead of being dropped
+    with (
+        _files.atomic_path(args.record) as tmp,
+        Recorder(tmp, config=config, when_full="wait") as rec,
+    ):
         return sim.run(seconds, x0, recorder=rec)
 
 

@@ -665,8 +665,9 @@ class Simulator:
             Telemetry for this run (:class:`robustpid.telemetry.Recorder`): every
             :class:`PIDLoop` and every level of a :class:`CascadeLoop` recorded as a loop (a
             cascade's as ``<loop name>.<level name>``) on each of its ticks, with the simulated
-            time and the ``dt`` it was given (see :mod:`robustpid.sim.recording`). The recorder
-            is not closed here. ``None``: no telemetry, at no cost per tick.
+            time and the ``dt`` it was given (see :mod:`robustpid.sim.recording`); a recorder
+            made with ``when_full="wait"`` loses no tick of a run however long. The recorder is
+            not closed here. ``None``: no telemetry, at no cost per tick.
 
         Returns
         -------

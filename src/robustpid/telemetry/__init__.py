@@ -15,6 +15,7 @@ needs ``mcap`` (``pip install 'robustpid[logs]'``), imported when one is built.
 from robustpid.telemetry.recorder import (
     DEFAULT_CAPACITY,
     DEFAULT_FLUSH_S,
+    WHEN_FULL,
     CascadeChannel,
     LoopChannel,
     Recorder,
@@ -43,6 +44,7 @@ __all__ = [
     "METADATA_NAME",
     "SCHEMA_NAME",
     "TICK_FIELDS",
+    "WHEN_FULL",
     "CascadeChannel",
     "CsvWriter",
     "LoopChannel",

@@ -42,6 +42,7 @@ from robustpid.telemetry.writers import TelemetryWriter, open_writer
 __all__ = [
     "DEFAULT_CAPACITY",
     "DEFAULT_FLUSH_S",
+    "WHEN_FULL",
     "CascadeChannel",
     "LoopChannel",
     "Recorder",
@@ -54,6 +55,11 @@ DEFAULT_CAPACITY = 16_384
 #: Seconds between two flushes of the file by default: what a killed process loses at most
 #: (plus the ticks still in the buffer).
 DEFAULT_FLUSH_S = 0.5
+#: What a full buffer does (``Recorder(when_full=...)``): drop the oldest unwritten tick (a
+#: real-time loop: the tick never waits), or make the recording call wait for the writer (a
+#: simulation, which has no deadline and must lose nothing).
+WHEN_FULL: tuple[str, ...] = ("drop_oldest", "wait")
+_WAIT_S = 0.001  # [s] with when_full="wait": the poll of a recording call waiting for room
 _POLL_S = 0.02  # [s] the thread wakes this often to take the ticks out
 #: The recorders not closed yet: closed at the interpreter's exit, so that a program that forgets
 #: to close one still leaves a finished file (a killed one leaves the file up to its last flush).
@@ -259,6 +265,11 @@ class Recorder:
     capacity : int
         Ticks the buffer holds (all loops together), 16 to 10^7; past it the oldest unwritten
         ticks are dropped and counted (see the module's notes for why the oldest).
+    when_full : {"drop_oldest", "wait"}
+        What a full buffer does: ``"drop_oldest"`` (the default, for a real-time loop: the
+        recording call never waits, the oldest unwritten tick is dropped and counted) or
+        ``"wait"`` (for a simulation or any run without deadlines: the recording call waits
+        until the writer has emptied half the buffer, and nothing is lost).
     flush_s : float
         Seconds between two flushes of the file, 0.01 to 3600: what a killed process loses at
         most, besides the ticks still in the buffer.
@@ -293,9 +304,11 @@ class Recorder:
         config: Mapping[str, Any] | None = None,
         capacity: int = DEFAULT_CAPACITY,
         flush_s: float = DEFAULT_FLUSH_S,
+        when_full: str = "drop_oldest",
     ) -> None:
         self.capacity = _validate.integer("capacity", capacity, minimum=16, maximum=10**7)
         self.flush_s = _validate.positive("flush_s [s]", flush_s)
+        self.when_full = _validate.choice("when_full", when_full, WHEN_FULL)
         if not 0.01 <= self.flush_s <= 3600.0:
             raise ValueError(f"flush_s [s] must be in [0.01, 3600], got {flush_s!r}")
         if isinstance(writer, TelemetryWriter):
@@ -315,6 +328,7 @@ class Recorder:
                 f"{writer!r} ({type(writer).__name__})"
             )
         self._buffer: collections.deque[tuple[Any, ...]] = collections.deque(maxlen=self.capacity)
+        self._append: Any = self._buffer.append if self.when_full == "drop_oldest" else self._wait
         self._loops: dict[str, LoopChannel] = {}
         self._names: list[str] = []
         self._cascades: dict[int, CascadeChannel] = {}
@@ -363,7 +377,7 @@ class Recorder:
         with self._declare:
             channel = self._loops.get(name)
             if channel is None:
-                channel = LoopChannel(name, pid, len(self._names), self._buffer.append)
+                channel = LoopChannel(name, pid, len(self._names), self._append)
                 self._names.append(name)
                 self._loops[name] = channel
                 loops = {n: pid_settings(ch.pid) for n, ch in self._loops.items()}
@@ -468,7 +482,7 @@ class Recorder:
     @property
     def recorded(self) -> int:
         """Ticks recorded, all loops together (written, waiting or dropped)."""
-        return sum(ch.count for ch in self._loops.values())
+        return sum(ch.count for ch in list(self._loops.values()))
 
     @property
     def written(self) -> int:
@@ -495,19 +509,33 @@ class Recorder:
 
     # ------------------------------------------------------------------ the thread
 
+    def _wait(self, item: tuple[Any, ...]) -> None:
+        # when_full="wait": a full buffer makes the caller sleep (the writer's thread then has
+        # the interpreter) until half of it is written
+        buf = self._buffer
+        if len(buf) >= self.capacity:
+            half = self.capacity // 2
+            while len(buf) > half and self.error is None and self._thread.is_alive():
+                time.sleep(_WAIT_S)
+        buf.append(item)
+
     def _drain(self) -> None:
+        # the ticks buffered when it starts (a loop that records faster than the writer
+        # writes cannot keep it here: the thread goes back to look at its stop flag)
         buf = self._buffer
         take = buf.popleft
         names = self._names
         write = self.writer.write
-        while buf:
+        left = len(buf)
+        while left > 0 and buf:
             if self.error is not None:  # nothing is written any more: empty the buffer
                 n = len(buf)
                 for _ in range(n):
                     take()
                 self._discarded += n
-                continue
+                return
             n = min(len(buf), _BATCH)
+            left -= n
             done = 0
             with self._io:
                 try:
@@ -545,13 +573,21 @@ class Recorder:
         Returns
         -------
         bool
-            Whether everything recorded was written (``False`` on a timeout or after an error).
+            Whether the ticks recorded before the call have left the buffer and the file is
+            flushed (``False`` on a timeout or after an error); ticks pushed out of a full
+            buffer count as gone (see :attr:`dropped`).
         """
         timeout = _validate.positive("timeout_s [s]", timeout_s)
         end = time.monotonic() + timeout
-        while self._buffer and time.monotonic() < end and self._thread.is_alive():
+        target = self.recorded
+        buf = self._buffer
+
+        def out() -> int:  # ticks that have left the buffer: written, pushed out or discarded
+            return self.recorded - len(buf)
+
+        while out() < target and time.monotonic() < end and self._thread.is_alive():
             time.sleep(_POLL_S / 4)
-        if self._buffer or self.error is not None:
+        if out() < target or self.error is not None:
             return False
         with self._io:
             try:

@@ -19,7 +19,7 @@ between them:
 
 The table gives, per configuration, the median and the 99th percentile of the work per tick
 over all the rounds' ticks, the 99th percentile of the wake-up's lateness (the median over
-the rounds: the writer's thread holds the interpreter while it encodes a tick, and a tick that
+the rounds: the writer's thread holds the interpreter while it writes, and a tick that
 wakes then waits for it), and the overhead: the median's excess over the run without telemetry
 in the same round (the median over the rounds, with the spread min-max). Then, to separate the
 call from the writer thread's competition for the interpreter, the cost of one call in a tight

@@ -50,7 +50,7 @@ __all__ = [
 ]
 
 #: Ticks the buffer holds by default (all loops together): 16 s of one loop at 1 kHz, about
-#: 8 MB.
+#: 5 MB.
 DEFAULT_CAPACITY = 16_384
 #: Seconds between two flushes of the file by default: what a killed process loses at most
 #: (plus the ticks still in the buffer).
@@ -64,7 +64,7 @@ _POLL_S = 0.02  # [s] the thread wakes this often to take the ticks out
 #: The recorders not closed yet: closed at the interpreter's exit, so that a program that forgets
 #: to close one still leaves a finished file (a killed one leaves the file up to its last flush).
 _OPEN: weakref.WeakSet[Recorder] = weakref.WeakSet()
-_BATCH = 1  # ticks written between two releases of the GIL: a tick's work at most (~10 us)
+_SLICE_S = 100e-6  # [s] the writer's thread lets go of the GIL after this much writing
 
 
 def pid_settings(pid: PID) -> dict[str, Any]:
@@ -526,6 +526,7 @@ class Recorder:
         take = buf.popleft
         names = self._names
         write = self.writer.write
+        clock = time.perf_counter
         left = len(buf)
         while left > 0 and buf:
             if self.error is not None:  # nothing is written any more: empty the buffer
@@ -534,16 +535,18 @@ class Recorder:
                     take()
                 self._discarded += n
                 return
-            n = min(len(buf), _BATCH)
-            left -= n
             done = 0
             with self._io:
+                end = clock() + _SLICE_S
                 try:
-                    for _ in range(n):
+                    while left > 0 and buf:
                         index, t, dt, sp, m, c, fault, faults = take()
+                        left -= 1
                         tick = (t, dt, sp, m, c[0], c[1], c[2], c[3], c[4], c[5] != 0, c[6])
                         write(names[index], (*tick, fault, faults))
                         done += 1
+                        if clock() >= end:
+                            break
                 except Exception as exc:  # a full disk, a closed file: stop writing, count
                     self.error = exc
             self._written += done

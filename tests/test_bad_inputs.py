@@ -480,6 +480,8 @@ def _plant_rule(params: str, field: str, default: object) -> Allowed:
         return optional(positive)
     if field == "efficiency":
         return fraction
+    if field == "battery_sag":  # a share of the thrust lost: [0, 1)
+        return lambda v: nonnegative(v) and float(v) < 1.0  # type: ignore[arg-type]
     if params == "QuadrotorParams" and field in ("ixx", "iyy", "izz"):
         # a rigid body: each principal inertia is at most the sum of the other two
         return at_most(2.0 * float(default), positive)  # type: ignore[arg-type]

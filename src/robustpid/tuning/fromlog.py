@@ -22,15 +22,17 @@
    :func:`robustpid.tuning.robustness_report` (a unit setpoint step, and a load step at the
    plant's input of the size the log's command moves by: its standard deviation).
 
-**The fit.** On closed-loop data the command depends on the measurement noise, but only on its
-past: the model is simulated from the command (output error), never regressed on the
-measurement's differences, so the noise does not bias the fit. For each delay (whole samples)
-and lag the response to the command is computed by a recursive filter; the gain and the
-offsets then follow by linear least squares, and the lag and delay are found on a grid and
-refined. An integrator's output drifts with any bias of the command (a trim, a load); its fit
-gives each tenth of the record its own start value and bias. A command that holds one level,
-steps once and holds another (a bump test) is fitted by :func:`robustpid.tuning.fit_fopdt` or
-:func:`robustpid.tuning.fit_ipdt`, the step test's fitters.
+**The fit.** On closed-loop data the command carries the measurement noise back in: the model
+is therefore simulated from the command (output error), never regressed on the measurement's
+differences, and its output at a sample depends on the command of earlier samples only, which
+that sample's noise has not touched, so the noise does not bias the fit. For each delay (whole
+samples) and lag the response to the command is computed by a recursive filter; the gain, the
+offsets and the lag's unknown initial state then follow by linear least squares, and the lag
+and the delay are found on a grid and refined in turn. An integrator's output drifts with any
+bias of the command (a trim, a load); its fit gives each tenth of the record its own start
+value and bias. A command that holds one level, steps once and holds another (a bump test) is
+fitted by :func:`robustpid.tuning.fit_fopdt` or :func:`robustpid.tuning.fit_ipdt`, the step
+test's fitters.
 
 The data's quality is stated in :attr:`LogTuning.quality`: the fit's normalised RMS residual
 (RMS residual over the measurement's standard deviation), the samples, the command's standard

@@ -76,6 +76,7 @@ from robustpid import _validate
 from robustpid.analysis.response import _array, step_metrics, tracking_error
 
 __all__ = [
+    "D_BAND_SHARE",
     "MAX_ACAUSAL",
     "MIN_COHERENCE",
     "MIN_SNR",

@@ -34,7 +34,7 @@ value and bias. A command that holds one level, steps once and holds another (a 
 fitted by :func:`robustpid.tuning.fit_fopdt` or :func:`robustpid.tuning.fit_ipdt`, the step
 test's fitters.
 
-The data's quality is stated in :attr:`LogTuning.quality`: the fit's normalised RMS residual
+The data's quality is stated in ``LogTuning.quality``: the fit's normalised RMS residual
 (RMS residual over the measurement's standard deviation), the samples, the command's standard
 deviation, and the step estimate's evidence (setpoint excitation, coherence).
 """

@@ -73,6 +73,10 @@ NOT_API = {
     "L": "a symbol: a process's dead time",
     "T": "a symbol: a process's time constant",
     "TypeError": "Python's exception",
+    "H": "a symbol: a frequency response",
+    "K": "a symbol: a process's gain",
+    "sample.ulg": "a file of ../shared/data/ulog, the shared PX4 logs",
+    "sample_px4_events.ulg": "a file of ../shared/data/ulog, the shared PX4 logs",
     "quadrotor_gusts.png": "a file that bench quadrotor --plots writes",
     "quadrotor_gust_G.png": "the files that bench quadrotor --plots writes, one per gust level",
 }

@@ -535,9 +535,10 @@ ZERO_ALLOWED = {
     ("bench", "--ceiling-episodes"),  # 0 skips the push ceiling
     ("loop-check", "--pin"),  # CPU 0
     ("loop-check", "--spin-us"),  # no spin
+    ("tune", "--port"),  # a free port
 }
 #: positional arguments that take free text, checked by the command against its list
-FREE_TEXT = {("sim", "plant")}
+FREE_TEXT = {("sim", "plant"), ("tune", "--host"), ("tune", "--fopdt")}
 NUMBER_TEXTS = ("-1", "0", "nan", "inf", "-inf", "1e308", "1e400", "abc", "")
 
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -88,7 +90,64 @@ def _check(args: argparse.Namespace) -> None:
             raise ImportError("--plot needs matplotlib: pip install 'robustpid[plot]'")
 
 
+def _fopdt(text: str) -> tuple[float, float, float]:
+    # --fopdt K,T,L: three finite numbers, K > 0, T > 0, L >= 0
+    parts = text.split(",")
+    try:
+        k, tc, dead = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected K,T,L (gain, time constant [s], dead time [s]), got {text!r}"
+        ) from None
+    if not all(map(math.isfinite, (k, tc, dead))) or k <= 0 or tc <= 0 or dead < 0:
+        raise argparse.ArgumentTypeError(
+            f"K and T must be finite and > 0, L finite and >= 0; got {text!r}"
+        )
+    return k, tc, dead
+
+
+def _host(text: str) -> str:
+    # --host: an IP address or a host name, nothing else
+    if not re.fullmatch(r"[A-Za-z0-9.:-]{1,253}", text) or text.startswith("-"):
+        raise argparse.ArgumentTypeError(f"not a host name or address: {text!r}")
+    return text
+
+
+def _cmd_web(args: argparse.Namespace) -> int:
+    # --web: the tuning page (robustpid.web) for the plant's loop or the --fopdt model
+    for name in ("method", "rule", "seed", "plot", "json"):
+        if getattr(args, name) not in (None, "model"):
+            raise UsageError(f"--{name} is not for --web (the page tunes with tune_for)")
+    from robustpid._cliargs import require
+
+    require("numpy", "scipy", "control", "starlette", "uvicorn", "plotly")
+    from robustpid.tuning.loops import LOOPS
+    from robustpid.web import fopdt_target, plant_target, serve
+
+    if args.fopdt is not None:
+        target = fopdt_target(*args.fopdt)
+    else:
+        from robustpid.sim.rigs import loop_key
+
+        loop = args.loop if args.loop is not None else RIGS[args.plant].loop_names[0]
+        key = loop_key(args.plant, loop)
+        if key not in LOOPS:  # pragma: no cover - the parser offers the rigs' loops
+            raise UsageError(f"no {loop} loop on the {args.plant}")
+        target = plant_target(key)
+    return serve(target, host=args.host, port=args.port, open_browser=not args.no_browser)
+
+
 def _cmd_tune(args: argparse.Namespace) -> int:
+    if args.plant is None and args.fopdt is None:
+        raise UsageError("name a plant, or give --fopdt K,T,L with --web")
+    if args.fopdt is not None and (args.plant is not None or not args.web):
+        raise UsageError("--fopdt is the model of the page: use it with --web and no plant")
+    if not args.web and (args.no_browser or args.port is not None or args.host is not None):
+        raise UsageError("--no-browser, --port and --host are for --web")
+    if args.web:
+        args.host = "127.0.0.1" if args.host is None else args.host
+        args.port = 0 if args.port is None else args.port
+        return _cmd_web(args)
     _check(args)
     from robustpid.tuning.plants import (
         ExperimentFailedError,
@@ -147,7 +206,7 @@ def register(subparsers: Any) -> None:
         ),
         epilog=_EPILOG,
     )
-    tune.add_argument("plant", choices=_PLANTS, help="the plant")
+    tune.add_argument("plant", nargs="?", choices=_PLANTS, help="the plant (none with --fopdt)")
     tune.add_argument(
         "--method",
         choices=_METHODS,
@@ -196,5 +255,31 @@ def register(subparsers: Any) -> None:
     )
     tune.add_argument(
         "--json", type=output_file, metavar="PATH", help="write gains and report as JSON"
+    )
+    web = tune.add_argument_group("the tuning page (needs robustpid[web])")
+    web.add_argument(
+        "--web",
+        action="store_true",
+        help="open the tuning page in the browser: sliders, plots, pin and export",
+    )
+    web.add_argument(
+        "--fopdt",
+        type=_fopdt,
+        metavar="K,T,L",
+        help="with --web and no plant: the FOPDT K e^(-L s)/(T s + 1), T and L in seconds",
+    )
+    web.add_argument("--no-browser", action="store_true", help="print the URL, open no browser")
+    web.add_argument(
+        "--port",
+        type=number(0, 65535, integer=True),
+        default=None,
+        help="TCP port of the page, 0 to 65535; 0 picks a free one (default: 0)",
+    )
+    web.add_argument(
+        "--host",
+        type=_host,
+        default=None,
+        help="address to listen on; anything but this machine's loopback warns "
+        "(default: 127.0.0.1)",
     )
     tune.set_defaults(func=_cmd_tune)

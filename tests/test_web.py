@@ -232,10 +232,14 @@ def test_the_design_fields_are_checked(client: Any) -> None:
 
 
 def test_an_older_request_is_superseded_by_a_newer_one(client: Any) -> None:
-    assert client.post("/api/linear", json={**GOOD, "seq": 1e6}).status_code == 200
-    r = client.post("/api/linear", json={**GOOD, "seq": 1e6 - 1})
+    page = {**GOOD, "client": 7.0}
+    assert client.post("/api/linear", json={**page, "seq": 1e6}).status_code == 200
+    r = client.post("/api/linear", json={**page, "seq": 1e6 - 1})
     assert r.status_code == 409
-    assert client.post("/api/linear", json={**GOOD, "seq": 1e6 + 1}).status_code == 200
+    assert client.post("/api/linear", json={**page, "seq": 1e6 + 1}).status_code == 200
+    # another page's numbers are its own, and the other kinds' too
+    assert client.post("/api/linear", json={**page, "client": 8.0, "seq": 1}).status_code == 200
+    assert client.post("/api/robustness", json={**page, "seq": 1}).status_code == 200
 
 
 def test_a_fopdt_target_is_checked_and_tuned() -> None:

@@ -14,9 +14,10 @@ found at run time), and four JSON endpoints, each a POST of a JSON object that
 
 ``GET /api/target`` describes the loop. A refused value is HTTP 400 with ``{"error": message,
 "field": name}``; a design that cannot be met is 422 in the same form. A request carries the
-page's request number ``seq``: one that is older than the newest of its kind already seen is
-answered 409 without being computed (a newer slider position supersedes it). Nothing from the
-page is executed or used as a path; the server answers only to the host names it listens on.
+page's request number ``seq`` and its random ``client`` number: a request older than the newest
+of its kind already seen from that page is answered 409 without being computed (a newer slider
+position supersedes it). Nothing from the page is executed or used as a path; the server answers
+only to the host names it listens on.
 """
 
 from __future__ import annotations
@@ -42,6 +43,8 @@ __all__ = ["LOOPBACK_HOSTS", "MAX_BODY_BYTES", "WebServer", "create_app", "plotl
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
 #: The largest request body accepted [bytes].
 MAX_BODY_BYTES = 16_384
+#: How many (page, request kind) sequence numbers the server keeps.
+_MAX_CLIENTS = 256
 #: The page's own files (package data), by the name they are served under.
 _STATIC = {
     "index.html": "text/html; charset=utf-8",
@@ -120,7 +123,7 @@ def create_app(target: Target, *, allowed_hosts: tuple[str, ...] = LOOPBACK_HOST
 
     plotly_path = plotly_js()
     pages = {name: _static(name) for name in _STATIC}
-    newest: dict[str, float] = {}
+    newest: dict[tuple[float | None, str], float] = {}  # (client, kind) -> its newest seq
     lock = threading.Lock()
 
     def respond(data: object, status: int = 200) -> Response:
@@ -147,12 +150,15 @@ def create_app(target: Target, *, allowed_hosts: tuple[str, ...] = LOOPBACK_HOST
         return respond(target.describe())
 
     def run(kind: str, values: dict[str, float | None]) -> dict[str, Any]:
-        seq = values.get("seq")
+        seq, key = values.get("seq"), (values.get("client"), kind)
         with lock:
             if seq is not None:
-                if seq < newest.get(kind, -math.inf):
+                if seq < newest.get(key, -math.inf):
                     raise _SupersededError
-                newest[kind] = seq
+                newest.pop(key, None)
+                newest[key] = seq
+                while len(newest) > _MAX_CLIENTS:  # the oldest pages' numbers go first
+                    del newest[next(iter(newest))]
         start = time.perf_counter()
         out = _WORK[kind](target, values)
         out["seq"] = seq

@@ -28,7 +28,6 @@ discretisation is exact for a step) on :data:`TIME_POINTS` points.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -63,9 +62,9 @@ __all__ = [
 ]
 
 #: Points of the linear time responses (each of step, load and control).
-TIME_POINTS = 600
+TIME_POINTS = 400
 #: Points of the frequency responses (Bode and Nyquist).
-FREQUENCY_POINTS = 400
+FREQUENCY_POINTS = 300
 #: Order of the Padé approximant of the dead time in the linear time responses.
 PADE_ORDER = 3
 #: The largest gain the page accepts [command units per measurement unit (per s, times s)].
@@ -248,14 +247,15 @@ _FIELDS: dict[str, tuple[bool, float, float, bool]] = {
     "response_time_s": (False, 0.0, math.inf, False),  # the ends: the target's range
     "phase_margin_deg": (False, *PHASE_MARGIN_RANGE, True),
     "seq": (True, 0.0, 2.0**53, True),  # the page's request number (returned as it came)
+    "client": (True, 0.0, 2.0**53, True),  # the page's random number: whose seq it is
 }
 _GAINS = ("kp", "ki", "kd", "d_cutoff_hz")
 #: request kind -> (required fields, optional fields)
 REQUESTS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    "design": (("response_time_s", "phase_margin_deg"), ("seq",)),
-    "linear": (_GAINS, ("seq",)),
-    "robustness": (_GAINS, ("seq",)),
-    "nonlinear": (_GAINS, ("output_rate_limit", "seq")),
+    "design": (("response_time_s", "phase_margin_deg"), ("seq", "client")),
+    "linear": (_GAINS, ("seq", "client")),
+    "robustness": (_GAINS, ("seq", "client")),
+    "nonlinear": (_GAINS, ("output_rate_limit", "seq", "client")),
 }
 
 
@@ -445,28 +445,33 @@ def _scaled(p: np.ndarray, wn: float) -> np.ndarray:
     return np.asarray(p * wn**powers)
 
 
-def _step(num: np.ndarray, den: np.ndarray, t: np.ndarray, wn: float) -> np.ndarray:
-    # the unit-step response of num/den at t (uniform from 0), exact for the held step; the
-    # polynomials in s / wn and the time in units of 1 / wn, so that the fast poles of a short
-    # delay's Pade approximant do not swamp the coefficients
-    from scipy import signal
+def _steps(nums: list[np.ndarray], den: np.ndarray, t: np.ndarray, wn: float) -> list[np.ndarray]:
+    # the unit-step responses of num/den for each num at t (uniform from 0), exact for the held
+    # step: one controllable canonical form of den, one matrix exponential, one pass. The
+    # polynomials are in s / wn and the time in units of 1 / wn, so that the fast poles of a
+    # short delay's Pade approximant do not swamp the coefficients
     from scipy.linalg import expm
 
-    num, den = _scaled(num, wn), _scaled(den, wn)
-    if len(num) > len(den):  # pragma: no cover - the loops here are proper
-        raise ValueError("improper closed loop")
-    scale = float(np.max(np.abs(den)))
-    num, den = num / scale, den / scale
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # BadCoefficients: a leading term near zero
-        a, b, c, d = signal.tf2ss(num, den)
-    if a.size == 0:
-        return np.full(t.shape, float(np.squeeze(d)))
+    d = _scaled(den, wn)
+    d_lead = float(d[0])
+    d = d / d_lead
+    n = len(d) - 1
+    outs: list[tuple[np.ndarray, float]] = []
+    for num in nums:
+        p = _scaled(num, wn) / d_lead
+        if len(p) > n + 1:  # pragma: no cover - the loops here are proper
+            raise ValueError("improper closed loop")
+        p = np.concatenate([np.zeros(n + 1 - len(p)), p])
+        outs.append((p[1:] - p[0] * d[1:], float(p[0])))  # C and D of the canonical form
+    if n == 0:
+        return [np.full(t.shape, dd) for _, dd in outs]
+    a = np.zeros((n, n))
+    a[0, :] = -d[1:]
+    a[1:, :-1] = np.eye(n - 1)
     dt = float(t[1] - t[0]) * wn
-    n = a.shape[0]
     m = np.zeros((n + 1, n + 1))
     m[:n, :n] = a * dt
-    m[:n, n:] = b * dt
+    m[0, n] = dt  # B = e1
     e = expm(m)
     ad, bd = e[:n, :n], e[:n, n]
     x = np.zeros(n)
@@ -475,7 +480,7 @@ def _step(num: np.ndarray, den: np.ndarray, t: np.ndarray, wn: float) -> np.ndar
         for k in range(len(t)):
             xs[k] = x
             x = ad @ x + bd
-    return np.asarray(xs @ c[0] + float(d[0, 0]))
+        return [np.asarray(xs @ c + dd) for c, dd in outs]
 
 
 def _horizon(target: Target, gains: PIDGains, wc: float) -> float:
@@ -521,9 +526,10 @@ def linear_view(target: Target, values: Mapping[str, float | None]) -> dict[str,
     step, load = spec.step_size, spec.load_size
     with np.errstate(all="ignore"):
         wn = wc if math.isfinite(wc) and wc > 0 else 1.0 / horizon
-        y_step = step * _step(np.polymul(p["ng"], p["ncr"]), p["char"], t, wn)
-        u_step = step * _step(np.polymul(p["ncr"], p["dg"]), p["char"], t, wn)
-        y_load = load * _step(np.polymul(p["ng"], p["dc"]), p["char"], t, wn)
+        nums = [np.polymul(p["ng"], p["ncr"]), np.polymul(p["ncr"], p["dg"]),
+                np.polymul(p["ng"], p["dc"])]  # fmt: skip
+        y_step, u_step, y_load = _steps(nums, p["char"], t, wn)
+        y_step, u_step, y_load = step * y_step, step * u_step, load * y_load
     y_step, u_step = _bounded(y_step, step), _bounded(u_step, max(abs(step), 1.0) * 1e3)
     y_load = _bounded(y_load, load)
 

@@ -19,6 +19,7 @@
     robust: null,
     pinned: null,
     seq: 0,
+    client: Math.floor(Math.random() * 2 ** 52), // whose request numbers these are
     pending: {},
   };
   const timings = [];
@@ -52,7 +53,7 @@
     const ctrl = new AbortController();
     state.pending[kind] = ctrl;
     state.seq += 1;
-    const payload = Object.assign({}, body, { seq: state.seq });
+    const payload = Object.assign({}, body, { seq: state.seq, client: state.client });
     let resp;
     try {
       resp = await fetch("/api/" + kind, {
@@ -158,7 +159,9 @@
   async function refresh() {
     const body = gainBody();
     state.nonlinear = null; // the run of these gains is on its way
-    linearRedraw(body);
+    // the linear plots first, alone (the slower requests would compete for the server's CPU);
+    // then the robustness report and the simulation, each drawn when it is done
+    if (!(await linearRedraw(body))) return; // superseded or refused
     robustRedraw(body);
     nonlinearRedraw(Object.assign({}, body, { output_rate_limit: state.rateLimit }));
   }
@@ -166,14 +169,14 @@
   async function linearRedraw(body) {
     const t0 = performance.now();
     const res = await post("linear", body);
-    if (res.superseded) return;
+    if (res.superseded) return false;
     if (res.error) {
       showMessage(res.field || "kp", res.error);
-      return;
+      return false;
     }
     clearMessages(GAINS);
     state.linear = res.data;
-    await drawLinear();
+    await draw();
     const ms = performance.now() - t0;
     timings.push({ ms, server_ms: res.data.server_ms });
     if (timings.length > 200) timings.shift();
@@ -181,7 +184,7 @@
     drawTable();
     showExport();
     setStatus("", false);
-    await drawNonlinear();
+    return true;
   }
 
   async function robustRedraw(body) {
@@ -198,16 +201,14 @@
   }
 
   async function nonlinearRedraw(body) {
-    setNonlinearTitle("nonlinear simulation: running…");
     const res = await post("nonlinear", body);
     if (res.superseded) return;
     if (res.error) {
       showMessage(res.field || "kp", res.error);
-      setNonlinearTitle("nonlinear simulation: not run");
       return;
     }
     state.nonlinear = res.data;
-    await drawNonlinear();
+    await draw();
     drawTable();
   }
 
@@ -222,21 +223,32 @@
   }
 
   // ---------------------------------------------------------------- plots
-  const base = {
-    margin: { l: 52, r: 14, t: 48, b: 40 },
-    font: { size: 11 },
-    legend: { orientation: "h", x: 1, xanchor: "right", y: 1.12, yanchor: "bottom", font: { size: 10 },
-      bgcolor: "rgba(255,255,255,0.6)" },
-    showlegend: true,
+  // One Plotly figure holds every panel (one react per redraw: Plotly's cost is mostly per
+  // figure, not per point). The panels, by their axes:
+  const PANELS = {
+    step: { x: "x", y: "y", col: 0, row: 0, title: "step response: linear model" },
+    sim: { x: "x2", y: "y2", col: 1, row: 0, title: "step response: nonlinear simulation" },
+    load: { x: "x3", y: "y3", col: 0, row: 1, title: "load step at the plant input" },
+    control: { x: "x4", y: "y4", col: 1, row: 1, title: "control signal and its limits" },
+    mag: { x: "x5", y: "y5", col: 0, row: 2, title: "Bode of the loop L = C G, margins marked" },
+    phase: { x: "x6", y: "y6", col: 0, row: 2 },
+    nyquist: { x: "x7", y: "y7", col: 1, row: 2, title: "Nyquist of L with the Ms circle" },
   };
+  const COLS = [[0, 0.45], [0.55, 1]];
+  const ROWS_Y = [[0.73, 0.97], [0.39, 0.63], [0.0, 0.29]];
   const config = { displaylogo: false, responsive: true };
+  const seen = new Set();
 
-  function layout(title, xtitle, ytitle, extra) {
-    return Object.assign({}, base, {
-      title: { text: title, font: { size: 12 }, x: 0.02, y: 0.98, yanchor: "top" },
-      xaxis: { title: { text: xtitle }, zeroline: false },
-      yaxis: { title: { text: ytitle }, zeroline: false },
-    }, extra || {});
+  function on(panel, trace, kind) {
+    // a trace on a panel; the legend shows each kind (legendgroup) once
+    const p = PANELS[panel];
+    trace.xaxis = p.x;
+    trace.yaxis = p.y;
+    trace.legendgroup = kind;
+    trace.showlegend = !seen.has(kind) && trace.showlegend !== false;
+    if (trace.showlegend) seen.add(kind);
+    trace.meta = panel;
+    return trace;
   }
 
   function line(x, y, name, color, dash, extra) {
@@ -250,33 +262,6 @@
     return line([x0, x1], [value, value], name, color, "dot", { hoverinfo: "skip" });
   }
 
-  function pinnedLinear() {
-    return state.pinned ? state.pinned.linear : null;
-  }
-
-  function stepTraces(lin, name, color, dash) {
-    return line(lin.t, lin.step.y, name, color, dash);
-  }
-
-  async function drawLinear() {
-    const lin = state.linear;
-    const pin = pinnedLinear();
-    const tEnd = lin.t[lin.t.length - 1];
-    const sp = lin.step.setpoint;
-    const jobs = [];
-    // step, linear
-    const step = [stepTraces(lin, "linear model", COLORS.linear)];
-    if (pin) step.push(stepTraces(pin, "pinned", COLORS.pinned, "dash"));
-    step.push(hline(sp, 0, tEnd, "setpoint", "#444"));
-    jobs.push(Plotly.react("plot-step-linear", step,
-      layout("step response: linear model", "time [s]", "measurement"), config));
-    jobs.push(drawLoad());
-    jobs.push(drawControl());
-    jobs.push(drawBode());
-    jobs.push(drawNyquist());
-    await Promise.all(jobs);
-  }
-
   function nonlinearStep(nl) {
     // the step part of the nonlinear run (before the load step)
     const n = nl.t.findIndex((t) => t >= nl.load_at);
@@ -284,152 +269,18 @@
     return { t: nl.t.slice(0, end), y: nl.y.slice(0, end), u: nl.u.slice(0, end) };
   }
 
-  function nonlinearLoad(nl, y0) {
+  function nonlinearLoad(nl, setpoint) {
     const n = nl.t.findIndex((t) => t >= nl.load_at);
     if (n < 0) return null;
     return {
       t: nl.t.slice(n).map((t) => t - nl.load_at),
-      y: nl.y.slice(n).map((y) => (y === null ? null : y - y0)),
+      y: nl.y.slice(n).map((y) => (y === null ? null : y - setpoint)),
     };
-  }
-
-  function setNonlinearTitle(text) {
-    const el = $("plot-step-nonlinear");
-    if (el && el.layout) Plotly.relayout(el, { "title.text": text });
-  }
-
-  async function drawNonlinear() {
-    const lin = state.linear;
-    const nl = state.nonlinear;
-    const pin = state.pinned;
-    const traces = [];
-    let title = "nonlinear simulation: running…";
-    if (nl) {
-      const s = nonlinearStep(nl);
-      traces.push(line(s.t, s.y, "simulation (limits, noise)", COLORS.nonlinear));
-      title = "step response: nonlinear simulation" + (nl.diverged ? " (DIVERGED)" : "");
-    }
-    if (pin && pin.nonlinear) {
-      const s = nonlinearStep(pin.nonlinear);
-      traces.push(line(s.t, s.y, "pinned", COLORS.pinned, "dash"));
-    }
-    if (lin) {
-      const tEnd = lin.t[lin.t.length - 1];
-      traces.push(hline(lin.step.setpoint, 0, tEnd, "setpoint", "#444"));
-    }
-    const lay = layout(title, "time [s]", "measurement");
-    if (lin) lay.xaxis.range = [0, lin.t[lin.t.length - 1]];
-    const jobs = [Plotly.react("plot-step-nonlinear", traces, lay, config)];
-    if (nl && lin) {
-      jobs.push(drawLoad());
-      jobs.push(drawControl());
-    }
-    await Promise.all(jobs);
-  }
-
-  function drawLoad() {
-    const lin = state.linear;
-    const y0 = state.target.operating_measurement;
-    const dev = (ys) => ys.map((y) => (y === null ? null : y - y0));
-    const traces = [line(lin.t, dev(lin.load.y), "linear model", COLORS.linear)];
-    const nl = state.nonlinear;
-    if (nl) {
-      const ld = nonlinearLoad(nl, lin.step.setpoint);
-      if (ld) traces.push(line(ld.t, ld.y, "simulation", COLORS.nonlinear));
-    }
-    const pin = pinnedLinear();
-    if (pin) traces.push(line(pin.t, dev(pin.load.y), "pinned", COLORS.pinned, "dash"));
-    const lay = layout("load step " + fmt(state.target.load_size, 3) + " at the plant input",
-      "time after the load step [s]", "deviation");
-    lay.xaxis.range = [0, lin.t[lin.t.length - 1]];
-    return Plotly.react("plot-load", traces, lay, config);
-  }
-
-  function drawControl() {
-    const lin = state.linear;
-    const tEnd = lin.t[lin.t.length - 1];
-    const traces = [line(lin.t, lin.control.u, "linear model", COLORS.linear)];
-    const nl = state.nonlinear;
-    if (nl) {
-      const s = nonlinearStep(nl);
-      traces.push(line(s.t, s.u, "simulation", COLORS.nonlinear));
-    }
-    const pin = pinnedLinear();
-    if (pin) traces.push(line(pin.t, pin.control.u, "pinned", COLORS.pinned, "dash"));
-    const [lo, hi] = lin.control.limits;
-    if (lo !== null) traces.push(hline(lo, 0, tEnd, "limit", COLORS.limit));
-    if (hi !== null) traces.push(hline(hi, 0, tEnd, hi !== null && lo !== null ? "" : "limit", COLORS.limit));
-    if (lo !== null && hi !== null) traces[traces.length - 1].showlegend = false;
-    const lay = layout("control signal and its limits", "time [s]", "command");
-    lay.xaxis.range = [0, tEnd];
-    // show the limits, but keep an unlimited linear spike from flattening the plot
-    const vals = [];
-    for (const tr of traces) for (const v of tr.y) if (v !== null) vals.push(v);
-    if (lo !== null && hi !== null) {
-      const pad = 0.15 * (hi - lo);
-      const ymin = Math.max(Math.min(...vals, lo), lo - 2 * (hi - lo));
-      const ymax = Math.min(Math.max(...vals, hi), hi + 2 * (hi - lo));
-      lay.yaxis.range = [ymin - pad, ymax + pad];
-    }
-    return Plotly.react("plot-control", traces, lay, config);
-  }
-
-  function drawBode() {
-    const lin = state.linear;
-    const b = lin.bode;
-    const m = lin.markers;
-    const traces = [
-      line(b.w, b.mag_db, "|L| linear", COLORS.linear, "solid", { xaxis: "x", yaxis: "y" }),
-      line(b.w, b.phase_deg, "arg L", COLORS.linear, "solid", { xaxis: "x2", yaxis: "y2", showlegend: false }),
-    ];
-    const pin = pinnedLinear();
-    if (pin) {
-      traces.push(line(pin.bode.w, pin.bode.mag_db, "pinned", COLORS.pinned, "dash", { xaxis: "x", yaxis: "y" }));
-      traces.push(line(pin.bode.w, pin.bode.phase_deg, "pinned", COLORS.pinned, "dash",
-        { xaxis: "x2", yaxis: "y2", showlegend: false }));
-    }
-    const w0 = b.w[0], w1 = b.w[b.w.length - 1];
-    traces.push(line([w0, w1], [0, 0], "0 dB", "#444", "dot", { xaxis: "x", yaxis: "y", showlegend: false, hoverinfo: "skip" }));
-    traces.push(line([w0, w1], [-180, -180], "-180 deg", "#444", "dot", { xaxis: "x2", yaxis: "y2", showlegend: false, hoverinfo: "skip" }));
-    const annotations = [];
-    const gx = [], gy = [], gtext = [];
-    for (const c of m.gain_crossovers) {
-      gx.push(c.w); gy.push(c.phase_deg);
-      gtext.push("PM " + fmt(c.pm_deg, 3) + "° at " + fmt(c.w, 3) + " rad/s");
-      annotations.push({ x: Math.log10(c.w), y: c.phase_deg, xref: "x2", yref: "y2",
-        text: "PM " + fmt(c.pm_deg, 3) + "°", showarrow: true, arrowhead: 0, ax: 24, ay: -22, font: { size: 10, color: "#0b7a2d" } });
-    }
-    traces.push({ x: gx, y: gy, xaxis: "x2", yaxis: "y2", type: "scatter", mode: "markers", name: "phase margin",
-      marker: { color: "#0b7a2d", size: 8, symbol: "diamond" }, text: gtext, hoverinfo: "text" });
-    const px = [], py = [], ptext = [];
-    for (const c of m.phase_crossovers) {
-      if (c.phase_deg !== -180) continue;
-      px.push(c.w); py.push(c.mag_db);
-      // below the crossover (an unstable plant's), the gain may only shrink that much
-      const kind = c.gm_db > 0 ? "GM " : "gain-reduction margin ";
-      ptext.push(kind + fmt(c.gm_db, 3) + " dB at " + fmt(c.w, 3) + " rad/s");
-      annotations.push({ x: Math.log10(c.w), y: c.mag_db, xref: "x", yref: "y",
-        text: kind + fmt(c.gm_db, 3) + " dB", showarrow: true, arrowhead: 0, ax: 24, ay: c.gm_db > 0 ? 22 : -22,
-        font: { size: 10, color: "#8e44ad" } });
-    }
-    traces.push({ x: px, y: py, xaxis: "x", yaxis: "y", type: "scatter", mode: "markers", name: "gain margin",
-      marker: { color: "#8e44ad", size: 8, symbol: "square" }, text: ptext, hoverinfo: "text" });
-    const mags = b.mag_db.filter((v) => v !== null);
-    const lay = Object.assign({}, base, {
-      title: { text: "Bode of the loop L = C G, margins marked", font: { size: 12 }, x: 0.02, y: 0.98, yanchor: "top" },
-      xaxis: { type: "log", anchor: "y", domain: [0, 1], showticklabels: false, matches: "x2" },
-      yaxis: { title: { text: "dB" }, domain: [0.52, 1], range: [Math.max(Math.min(...mags), -80) - 5, Math.min(Math.max(...mags), 80) + 5] },
-      xaxis2: { type: "log", anchor: "y2", domain: [0, 1], title: { text: "frequency [rad/s]" } },
-      yaxis2: { title: { text: "deg" }, domain: [0, 0.46], range: phaseRange(b.phase_deg) },
-      annotations,
-    });
-    return Plotly.react("plot-bode", traces, lay, config);
   }
 
   function phaseRange(phase) {
     const ps = phase.filter((v) => v !== null);
-    const top = Math.max(...ps);
-    return [Math.max(Math.min(...ps), -450) - 10, top + 20];
+    return [Math.max(Math.min(...ps), -450) - 10, Math.max(...ps) + 20];
   }
 
   function circle(cx, cy, r, n) {
@@ -442,28 +293,157 @@
     return { x, y };
   }
 
-  function drawNyquist() {
+  function axes(lay, panel, xtitle, ytitle, extra) {
+    const p = PANELS[panel];
+    const xa = "xaxis" + p.x.slice(1), ya = "yaxis" + p.y.slice(1);
+    lay[xa] = Object.assign({ domain: COLS[p.col], anchor: p.y, zeroline: false,
+      title: { text: xtitle, standoff: 2 } }, (extra || {}).x || {});
+    lay[ya] = Object.assign({ domain: ROWS_Y[p.row], anchor: p.x, zeroline: false,
+      title: { text: ytitle, standoff: 2 } }, (extra || {}).y || {});
+    if (p.title) {
+      lay.annotations.push({ text: p.title, xref: "paper", yref: "paper", x: COLS[p.col][0],
+        y: ROWS_Y[p.row][1] + 0.005, xanchor: "left", yanchor: "bottom", showarrow: false,
+        font: { size: 12 } });
+    }
+  }
+
+  function figure() {
+    seen.clear();
     const lin = state.linear;
+    const nl = state.nonlinear;
+    const pin = state.pinned;
+    const plin = pin ? pin.linear : null;
+    const traces = [];
+    const lay = {
+      margin: { l: 56, r: 14, t: 40, b: 40 },
+      font: { size: 11 },
+      showlegend: true,
+      legend: { orientation: "h", x: 0, y: 1.0, yanchor: "bottom", font: { size: 11 } },
+      annotations: [],
+      hovermode: "closest",
+    };
+    const tEnd = lin.t[lin.t.length - 1];
+    const sp = lin.step.setpoint;
+    const y0 = state.target.operating_measurement;
+    const dev = (ys) => ys.map((y) => (y === null ? null : y - y0));
+    // step responses, side by side
+    traces.push(on("step", line(lin.t, lin.step.y, "linear model", COLORS.linear), "linear"));
+    if (plin) traces.push(on("step", line(plin.t, plin.step.y, "pinned", COLORS.pinned, "dash"), "pinned"));
+    traces.push(on("step", hline(sp, 0, tEnd, "setpoint", "#444"), "setpoint"));
+    if (nl) {
+      const s = nonlinearStep(nl);
+      traces.push(on("sim", line(s.t, s.y, "simulation (limits, slew, noise)", COLORS.nonlinear), "sim"));
+    }
+    if (pin && pin.nonlinear) {
+      const s = nonlinearStep(pin.nonlinear);
+      traces.push(on("sim", line(s.t, s.y, "pinned", COLORS.pinned, "dash"), "pinned"));
+    }
+    traces.push(on("sim", hline(sp, 0, tEnd, "setpoint", "#444"), "setpoint"));
+    axes(lay, "step", "time [s]", "measurement");
+    axes(lay, "sim", "time [s]", "measurement", { x: { range: [0, tEnd] }, y: { matches: "y" } });
+    if (!nl) {
+      lay.annotations.push({ text: "running…", xref: "x2 domain", yref: "y2 domain", x: 0.5, y: 0.5,
+        showarrow: false, font: { size: 14, color: "#888" } });
+    } else if (nl.diverged) {
+      lay.annotations.push({ text: "DIVERGED", xref: "x2 domain", yref: "y2 domain", x: 0.5, y: 0.5,
+        showarrow: false, font: { size: 16, color: COLORS.limit } });
+    }
+    // load step
+    traces.push(on("load", line(lin.t, dev(lin.load.y), "linear model", COLORS.linear), "linear"));
+    if (nl) {
+      const ld = nonlinearLoad(nl, sp);
+      if (ld) traces.push(on("load", line(ld.t, ld.y, "simulation", COLORS.nonlinear), "sim"));
+    }
+    if (plin) traces.push(on("load", line(plin.t, dev(plin.load.y), "pinned", COLORS.pinned, "dash"), "pinned"));
+    axes(lay, "load", "time after the load step [s]", "deviation", { x: { range: [0, tEnd] } });
+    lay.annotations[lay.annotations.length - 1].text =
+      "load step of " + fmt(state.target.load_size, 3) + " at the plant input";
+    // control signal
+    traces.push(on("control", line(lin.t, lin.control.u, "linear model", COLORS.linear), "linear"));
+    if (nl) {
+      const s = nonlinearStep(nl);
+      traces.push(on("control", line(s.t, s.u, "simulation", COLORS.nonlinear), "sim"));
+    }
+    if (plin) traces.push(on("control", line(plin.t, plin.control.u, "pinned", COLORS.pinned, "dash"), "pinned"));
+    const [lo, hi] = lin.control.limits;
+    if (lo !== null) traces.push(on("control", hline(lo, 0, tEnd, "output limits", COLORS.limit), "limit"));
+    if (hi !== null) traces.push(on("control", hline(hi, 0, tEnd, "output limits", COLORS.limit), "limit"));
+    const cy = {};
+    if (lo !== null && hi !== null) {
+      // the limits in view, and an unlimited linear spike not flattening the plot
+      const vals = [];
+      for (const tr of traces) if (tr.meta === "control") for (const v of tr.y) if (v !== null) vals.push(v);
+      const span = hi - lo;
+      const ymin = Math.max(Math.min(...vals, lo), lo - 2 * span);
+      const ymax = Math.min(Math.max(...vals, hi), hi + 2 * span);
+      cy.range = [ymin - 0.1 * span, ymax + 0.1 * span];
+    }
+    axes(lay, "control", "time [s]", "command", { x: { range: [0, tEnd] }, y: cy });
+    // Bode with the margins
+    const b = lin.bode;
+    traces.push(on("mag", line(b.w, b.mag_db, "linear model", COLORS.linear), "linear"));
+    traces.push(on("phase", line(b.w, b.phase_deg, "linear model", COLORS.linear), "linear"));
+    if (plin) {
+      traces.push(on("mag", line(plin.bode.w, plin.bode.mag_db, "pinned", COLORS.pinned, "dash"), "pinned"));
+      traces.push(on("phase", line(plin.bode.w, plin.bode.phase_deg, "pinned", COLORS.pinned, "dash"), "pinned"));
+    }
+    const w0 = b.w[0], w1 = b.w[b.w.length - 1];
+    traces.push(on("mag", line([w0, w1], [0, 0], "0 dB", "#444", "dot", { hoverinfo: "skip", showlegend: false }), "ref"));
+    traces.push(on("phase", line([w0, w1], [-180, -180], "-180 deg", "#444", "dot", { hoverinfo: "skip", showlegend: false }), "ref"));
+    const m = lin.markers;
+    const gx = [], gy = [], gt = [];
+    for (const c of m.gain_crossovers) {
+      gx.push(c.w); gy.push(c.phase_deg);
+      gt.push("PM " + fmt(c.pm_deg, 3) + "°");
+    }
+    traces.push(on("phase", { x: gx, y: gy, type: "scatter", mode: "markers+text", name: "phase margin",
+      text: gt, textposition: "bottom right", cliponaxis: false, textfont: { size: 10, color: "#0b7a2d" },
+      marker: { color: "#0b7a2d", size: 8, symbol: "diamond" } }, "pm"));
+    const px = [], py = [], pt = [];
+    for (const c of m.phase_crossovers) {
+      if (c.phase_deg !== -180) continue;
+      px.push(c.w); py.push(c.mag_db);
+      // below the crossover (an unstable plant's), the gain may only shrink that much
+      pt.push((c.gm_db > 0 ? "GM " : "gain-reduction margin ") + fmt(c.gm_db, 3) + " dB");
+    }
+    traces.push(on("mag", { x: px, y: py, type: "scatter", mode: "markers+text", name: "gain margin",
+      text: pt, textposition: "top right", cliponaxis: false, textfont: { size: 10, color: "#8e44ad" },
+      marker: { color: "#8e44ad", size: 8, symbol: "square" } }, "gm"));
+    const mags = b.mag_db.filter((v) => v !== null);
+    axes(lay, "mag", "", "|L| [dB]", {
+      x: { type: "log", matches: "x6", showticklabels: false, title: { text: "" } },
+      y: { range: [Math.max(Math.min(...mags), -80) - 5, Math.min(Math.max(...mags), 80) + 5] },
+    });
+    lay.yaxis5.domain = [0.165, ROWS_Y[2][1]];
+    axes(lay, "phase", "frequency [rad/s]", "arg L [deg]", {
+      x: { type: "log" }, y: { range: phaseRange(b.phase_deg), domain: [0, 0.135] },
+    });
+    // Nyquist with the Ms circle
     const nq = lin.nyquist;
-    const traces = [
-      line(nq.re, nq.im, "L(jw), w > 0", COLORS.linear),
-      line(nq.re, nq.im.map((v) => (v === null ? null : -v)), "w < 0", COLORS.linear, "dot", { opacity: 0.5 }),
-    ];
-    const pin = pinnedLinear();
-    if (pin) traces.push(line(pin.nyquist.re, pin.nyquist.im, "pinned", COLORS.pinned, "dash"));
+    traces.push(on("nyquist", line(nq.re, nq.im, "linear model", COLORS.linear), "linear"));
+    traces.push(on("nyquist", line(nq.re, nq.im.map((v) => (v === null ? null : -v)), "L(-jw)", COLORS.linear, "dot",
+      { opacity: 0.5, showlegend: false }), "linear"));
+    if (plin) traces.push(on("nyquist", line(plin.nyquist.re, plin.nyquist.im, "pinned", COLORS.pinned, "dash"), "pinned"));
     if (nq.ms_radius !== null) {
       const c = circle(-1, 0, nq.ms_radius, 120);
-      traces.push(line(c.x, c.y, "Ms circle (Ms " + fmt(nq.ms, 3) + ")", "#e67e22", "dash", { hoverinfo: "skip" }));
+      traces.push(on("nyquist", line(c.x, c.y, "Ms circle", "#e67e22", "dash", { hoverinfo: "skip" }), "ms"));
     }
-    traces.push({ x: [-1], y: [0], type: "scatter", mode: "markers", name: "-1",
-      marker: { color: "#c0392b", size: 9, symbol: "x" } });
-    const lay = layout("Nyquist of L with the Ms circle", "Re", "Im");
-    lay.xaxis.range = [-3, 1.5];
-    lay.yaxis.range = [-2.2, 2.2];
-    lay.yaxis.scaleanchor = "x";
-    lay.yaxis.scaleratio = 1;
-    return Plotly.react("plot-nyquist", traces, lay, config);
+    traces.push(on("nyquist", { x: [-1], y: [0], type: "scatter", mode: "markers", name: "-1",
+      marker: { color: "#c0392b", size: 9, symbol: "x" } }, "minus1"));
+    axes(lay, "nyquist", "Re", "Im", { x: { range: [-3, 1.5] }, y: { range: [-2.2, 2.2], scaleanchor: "x7", scaleratio: 1 } });
+    lay.annotations[lay.annotations.length - 1].text = "Nyquist of L with the Ms circle (Ms " + fmt(nq.ms, 3) + ")";
+    return { traces, lay };
   }
+
+  function draw() {
+    if (!state.linear) return Promise.resolve();
+    const { traces, lay } = figure();
+    return Plotly.react("plots", traces, lay, config);
+  }
+
+  // the names of the traces on a panel (for the tests)
+  window.robustpidPage.traces = (panel) =>
+    ($("plots").data || []).filter((t) => t.meta === panel).map((t) => t.name);
 
   // ---------------------------------------------------------------- table, pin, export
   const ROWS = [
@@ -525,7 +505,7 @@
     };
     $("unpin").disabled = false;
     $("pin").textContent = "pin this design instead";
-    drawLinear().then(drawNonlinear);
+    draw();
     drawTable();
   }
 
@@ -533,7 +513,7 @@
     state.pinned = null;
     $("unpin").disabled = true;
     $("pin").textContent = "pin this design";
-    drawLinear().then(drawNonlinear);
+    draw();
     drawTable();
   }
 
@@ -633,7 +613,7 @@
       }
       state.rateLimit = v;
       state.nonlinear = res.data;
-      drawNonlinear();
+      draw();
       drawTable();
       if (state.linear) showExport();
     });

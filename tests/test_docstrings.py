@@ -35,6 +35,7 @@ MODULES = [
     "robustpid.bench",
     "robustpid.plotting",
     "robustpid.sweep",
+    "robustpid.web",
 ]
 
 

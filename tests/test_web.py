@@ -161,6 +161,25 @@ def test_the_nonlinear_run_keeps_the_command_inside_the_limits(
     assert 0.0 < nl["load_at"] < t[-1]
 
 
+def test_the_linear_load_response_is_the_simulated_one() -> None:
+    # the DC motor's load is a torque: as the command step that moves the state alike
+    # (load_as_input), the linear model's load response must be the rig's (up to the noise)
+    target = plant_target("dc_motor")
+    assert target.load_input < 0  # a load torque against the motion: less voltage
+    with TestClient(web_app.create_app(target), base_url=BASE) as c:
+        info = c.get("/api/target").json()
+        gains = _design(c, info["nominal_response_time_s"])["gains"]
+        lin = c.post("/api/linear", json=gains).json()
+        nl = c.post("/api/nonlinear", json=gains).json()
+    y0 = target.spec.y0
+    linear_peak = min(y - y0 for y in lin["load"]["y"])
+    setpoint = y0 + target.spec.step_size
+    after = [y - setpoint for t, y in zip(nl["t"], nl["y"], strict=True) if t >= nl["load_at"]]
+    noise = 3.0 * target.spec.noise_std
+    assert linear_peak < -5.0 * target.spec.noise_std  # a load the noise does not hide
+    assert min(after) == pytest.approx(linear_peak, abs=0.15 * abs(linear_peak) + noise)
+
+
 def test_the_export_is_a_python_line_that_builds_that_pid(client: Any, pendulum: Target) -> None:
     gains = _gains_of(client)
     ex = client.post("/api/linear", json=gains).json()["export"]

@@ -237,7 +237,9 @@ def test_export_gives_the_pid_line_and_the_json(page: tuple[Page, Console], tmp_
         ("ki", "-2", "ki must be >= 0"),
         ("d_cutoff_hz", "1e6", "Nyquist"),
         ("output_rate_limit", "0", "output_rate_limit must be > 0"),
-        ("tau", "nan", "response_time_s must be finite"),
+        ("tau", "nan", "response_time_s must be a number, got 'nan'"),
+        ("pm", "1e999", "phase_margin_deg must be a number"),
+        ("pm", "95", "phase_margin_deg must be >= 20 and <= 85"),
     ],
 )
 def test_a_bad_value_gets_a_message_and_the_page_keeps_working(

@@ -56,6 +56,7 @@ __all__ = [
     "export",
     "fopdt_target",
     "linear_view",
+    "load_as_input",
     "nonlinear_view",
     "plant_target",
     "robustness",
@@ -111,6 +112,10 @@ class Target:
         The linear model ``G(s)`` (command -> measurement) that the analysis uses.
     nominal_response_time_s : float
         Where the response-time slider starts [s].
+    load_input : float
+        The simulation's load step as a step of the command [command units] for the linear
+        model: the loop's ``load_size`` on its ``load_channel`` times how much command moves
+        the state as that disturbance does (see :func:`load_as_input`).
     """
 
     name: str
@@ -118,6 +123,7 @@ class Target:
     spec: LoopSpec
     model: Model
     nominal_response_time_s: float
+    load_input: float
 
     @property
     def nyquist_hz(self) -> float:
@@ -143,6 +149,9 @@ class Target:
             "operating_measurement": self.spec.y0,
             "step_size": self.spec.step_size,
             "load_size": self.spec.load_size,
+            "load_channel": self.spec.load_channel,
+            "command": self.spec.command,
+            "load_input": self.load_input,
             "nominal_response_time_s": self.nominal_response_time_s,
             "response_time_range_s": list(self.response_time_range),
             "phase_margin_range_deg": list(PHASE_MARGIN_RANGE),
@@ -150,8 +159,47 @@ class Target:
         }
 
 
+def load_as_input(spec: LoopSpec) -> float:
+    """The loop's load step as the command step that moves the plant's state the same way.
+
+    A disturbance channel that enters the state equations as the command does, scaled (the
+    pendulum's and the altitude's force on the body, the DC motor's load torque against the
+    motor's torque ``Kt V / R``), is a step of ``k load_size`` on the command, with ``k`` the
+    ratio of the two columns of ``df/dw`` and ``df/du`` at the operating point (by central
+    differences). Raises ValueError when the columns are not parallel.
+
+    Parameters
+    ----------
+    spec : LoopSpec
+        The loop (its plant, operating point, command, load channel and size).
+    """
+    if spec.load_channel is None or spec.load_size == 0.0:
+        return 0.0
+    plant = spec.plant()
+    x0, iu = list(spec.x0), plant.index("input", spec.command)
+    iw = plant.index("disturbance", spec.load_channel)
+    u0 = [0.0] * len(plant.input_names)
+    u0[iu] = spec.u0
+    w0 = [0.0] * len(plant.disturbance_names)
+
+    def column(vector: list[float], i: int, h: float, of_u: bool) -> np.ndarray:
+        up, down = list(vector), list(vector)
+        up[i] += h
+        down[i] -= h
+        fu = plant.derivatives(0.0, x0, up if of_u else u0, w0 if of_u else up)
+        fd = plant.derivatives(0.0, x0, down if of_u else u0, w0 if of_u else down)
+        return (np.asarray(fu) - np.asarray(fd)) / (2.0 * h)
+
+    hu = 1e-6 * max(1.0, abs(spec.u0))
+    bu, bw = column(u0, iu, hu, True), column(w0, iw, 1e-6, False)
+    k = float(bu @ bw / (bu @ bu))
+    if not np.allclose(bw, k * bu, rtol=1e-4, atol=1e-9 * float(np.max(np.abs(bw)) or 1.0)):
+        raise ValueError(f"the load on {spec.load_channel} does not enter as the command does")
+    return k * spec.load_size
+
+
 def bandwidth_for(response_time_s: float) -> float:
-    """The crossover [rad/s] that the response-time slider asks :func:`tune_for` for: ``2 / tau``.
+    """The crossover [rad/s] the response-time slider asks ``tune_for`` for: ``2 / tau``.
 
     Parameters
     ----------
@@ -192,7 +240,7 @@ def plant_target(name: str) -> Target:
     wc = _crossover(spec.model, gains, spec.derivative_cutoff_hz)
     tau = 2.0 / wc if math.isfinite(wc) else 1.0
     label = f"{rig_name} {loop}: {RIGS[rig_name].loop(loop).signals}"
-    return Target(name, label, spec, spec.model, tau)
+    return Target(name, label, spec, spec.model, tau, load_as_input(spec))
 
 
 def fopdt_target(gain: float, time_constant: float, delay: float) -> Target:
@@ -232,7 +280,7 @@ def fopdt_target(gain: float, time_constant: float, delay: float) -> Target:
     label = f"FOPDT: {gain:g} e^(-{delay:g} s) / ({time_constant:g} s + 1)"
     # the SIMC-like pace: a closed-loop time constant of about the delay, or T/2 without one
     tau = 2.0 * max(time_constant / 2.0, 2.0 * delay)
-    return Target("fopdt", label, spec, model, tau)
+    return Target("fopdt", label, spec, model, tau, load_as_input(spec))
 
 
 # ----------------------------------------------------------------------------- the requests
@@ -523,7 +571,7 @@ def linear_view(target: Target, values: Mapping[str, float | None]) -> dict[str,
     horizon = _horizon(target, gains, wc)
     t = np.linspace(0.0, horizon, TIME_POINTS)
     p = _loop_polys(model, gains, cutoff)
-    step, load = spec.step_size, spec.load_size
+    step, load = spec.step_size, target.load_input
     with np.errstate(all="ignore"):
         wn = wc if math.isfinite(wc) and wc > 0 else 1.0 / horizon
         nums = [np.polymul(p["ng"], p["ncr"]), np.polymul(p["ncr"], p["dg"]),

@@ -348,22 +348,24 @@
       lay.annotations.push({ text: "DIVERGED", xref: "x2 domain", yref: "y2 domain", x: 0.5, y: 0.5,
         showarrow: false, font: { size: 16, color: COLORS.limit } });
     }
-    // load step
-    traces.push(on("load", line(lin.t, dev(lin.load.y), "linear model", COLORS.linear), "linear"));
+    // load step (the simulation under the linear model: its noise may be larger than the load)
     if (nl) {
       const ld = nonlinearLoad(nl, sp);
-      if (ld) traces.push(on("load", line(ld.t, ld.y, "simulation", COLORS.nonlinear), "sim"));
+      if (ld) traces.push(on("load", line(ld.t, ld.y, "simulation", COLORS.nonlinear, "solid", { opacity: 0.8 }), "sim"));
     }
+    traces.push(on("load", line(lin.t, dev(lin.load.y), "linear model", COLORS.linear), "linear"));
     if (plin) traces.push(on("load", line(plin.t, dev(plin.load.y), "pinned", COLORS.pinned, "dash"), "pinned"));
     axes(lay, "load", "time after the load step [s]", "deviation", { x: { range: [0, tEnd] } });
+    const tg = state.target;
     lay.annotations[lay.annotations.length - 1].text =
-      "load step of " + fmt(state.target.load_size, 3) + " at the plant input";
+      "load step of " + fmt(tg.load_size, 3) + " on " + tg.load_channel +
+      (tg.load_channel !== tg.command ? " (as " + fmt(tg.load_input, 3) + " of command)" : "");
     // control signal
-    traces.push(on("control", line(lin.t, lin.control.u, "linear model", COLORS.linear), "linear"));
     if (nl) {
       const s = nonlinearStep(nl);
-      traces.push(on("control", line(s.t, s.u, "simulation", COLORS.nonlinear), "sim"));
+      traces.push(on("control", line(s.t, s.u, "simulation", COLORS.nonlinear, "solid", { opacity: 0.8 }), "sim"));
     }
+    traces.push(on("control", line(lin.t, lin.control.u, "linear model", COLORS.linear), "linear"));
     if (plin) traces.push(on("control", line(plin.t, plin.control.u, "pinned", COLORS.pinned, "dash"), "pinned"));
     const [lo, hi] = lin.control.limits;
     if (lo !== null) traces.push(on("control", hline(lo, 0, tEnd, "output limits", COLORS.limit), "limit"));
@@ -541,12 +543,12 @@
 
   // ---------------------------------------------------------------- wiring
   function parseField(text) {
-    // an empty field is null; a number is sent as one; anything else is sent as the text, and
-    // the server says what is wrong with it
+    // an empty field is null; a finite number is sent as one; anything else is sent as the
+    // text, and the server says what is wrong with it
     const s = text.trim();
     if (s === "") return null;
     const x = Number(s);
-    return Number.isNaN(x) && s.toLowerCase() !== "nan" ? s : x;
+    return Number.isFinite(x) ? x : s; // "nan", "inf", "1e999": JSON has no such number
   }
 
   function wire() {

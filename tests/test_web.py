@@ -278,7 +278,7 @@ def test_a_fopdt_target_is_checked_and_tuned() -> None:
         assert gc["pm_deg"] == pytest.approx(60.0, abs=2.0)
 
 
-def test_a_host_other_than_loopback_warns(
+def test_a_host_other_than_loopback_warns_and_the_browser_opens_the_page(
     pendulum: Target, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     class Fake:
@@ -299,8 +299,11 @@ def test_a_host_other_than_loopback_warns(
     out = capsys.readouterr()
     assert "warning" in out.err and "0.0.0.0" in out.err
     assert "http://192.0.2.1:1/" in out.out
-    web_app.serve(pendulum, host="127.0.0.1", open_browser=False)
+    opened: list[str] = []
+    monkeypatch.setattr(web_app.webbrowser, "open", opened.append)
+    web_app.serve(pendulum, host="127.0.0.1", open_browser=True)
     assert "warning" not in capsys.readouterr().err
+    assert opened == ["http://192.0.2.1:1/"]  # the page, in the default browser
 
 
 @pytest.mark.parametrize(

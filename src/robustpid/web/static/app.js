@@ -176,9 +176,11 @@
     }
     clearMessages(GAINS);
     state.linear = res.data;
+    const t1 = performance.now();
     await draw();
-    const ms = performance.now() - t0;
-    timings.push({ ms, server_ms: res.data.server_ms });
+    const t2 = performance.now();
+    const ms = t2 - t0;
+    timings.push({ ms, fetch_ms: t1 - t0, draw_ms: t2 - t1, server_ms: res.data.server_ms });
     if (timings.length > 200) timings.shift();
     showTiming();
     drawTable();
@@ -217,8 +219,9 @@
     const sorted = timings.map((t) => t.ms).sort((a, b) => a - b);
     const median = sorted[Math.floor(sorted.length / 2)];
     $("timing").textContent =
-      "linear redraw " + last.ms.toFixed(0) + " ms (server " + last.server_ms.toFixed(0) +
-      " ms); median of " + timings.length + ": " + median.toFixed(0) + " ms";
+      "linear redraw " + last.ms.toFixed(0) + " ms (request " + last.fetch_ms.toFixed(0) +
+      ", of which the server " + last.server_ms.toFixed(0) + "; plots " + last.draw_ms.toFixed(0) +
+      "); median of " + timings.length + ": " + median.toFixed(0) + " ms";
     document.body.dataset.linearMs = last.ms.toFixed(1);
   }
 

@@ -3,8 +3,12 @@ report; the limits that stop a request; the rigs' loops closed with the gains.""
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
+import pickle
+import re
+from pathlib import Path
 
 import pytest
 
@@ -65,9 +69,11 @@ def check_meets(design: Design, wc: float, pm: float) -> None:
     assert abs(lw) == pytest.approx(1.0, rel=1e-6)
     assert math.degrees(math.atan2(lw.imag, lw.real)) == pytest.approx(-180 + pm, abs=1e-6)
     assert max(p.real for p in closed_loop_poles(design)) < 0
+    span = 10 * max(design.model.delay, 1e-3)  # short time responses: only the figures count
     report = robustness_report(
-        design.model, design.gains(), derivative_cutoff_hz=design.d_cutoff_hz
+        design.model, design.gains(), derivative_cutoff_hz=design.d_cutoff_hz, duration=span
     )
+    assert design.report(duration=span).ms == report.ms
     assert report.stable
     assert report.crossover_rad_s == pytest.approx(design.crossover_rad_s, rel=1e-9)
     assert report.ms == pytest.approx(design.ms, rel=1e-9)
@@ -142,12 +148,53 @@ def test_the_dc_motor_speed_loop_settles_on_the_nonlinear_rig():
 # --- FOPDTs and other models -------------------------------------------------------------------
 
 
+def check_fopdt(plant: FOPDT, wc: float, pm: float, form: str) -> None:
+    # met within the tolerances where feasible; else the limit named is the one that stops it,
+    # and the nearest feasible crossover named meets the request
+    try:
+        design = tune_for(plant, bandwidth_rad_s=wc, phase_margin_deg=pm, form=form)
+    except InfeasibleDesignError as err:
+        delay_lag = math.degrees(wc * plant.delay)
+        if err.limit == "delay":
+            # an FOPDT's lag is under 90 deg: the rest, past the form's lead, is the delay's
+            top = 84.0 if form == "pid" else 0.0
+            assert delay_lag >= 180.0 - pm - 90.0 + top - 1e-6
+        else:
+            # too little lag (a slow crossover), the loop gain crossing 1 again, or an Ms above
+            # the ceiling (much lead: the loop comes close to -1 beyond the crossover)
+            assert err.limit in ("phase", "stability", "robustness")
+        if err.max_bandwidth_rad_s is not None:
+            assert err.max_bandwidth_rad_s < wc
+            wc = err.max_bandwidth_rad_s
+        else:
+            assert err.min_bandwidth_rad_s is not None and err.min_bandwidth_rad_s > wc
+            wc = err.min_bandwidth_rad_s
+        design = tune_for(plant, bandwidth_rad_s=wc, phase_margin_deg=pm, form=form)
+    check_meets(design, wc, pm)
+
+
+@pytest.mark.parametrize(
+    ("plant", "wc", "pm", "form"),
+    [
+        (FOPDT(2.0, 1.0, 0.1), 3.0, 60.0, "pid"),
+        (FOPDT(0.5, 10.0, 1.0), 0.8, 45.0, "pid"),
+        (FOPDT(5.0, 0.2, 0.01), 20.0, 65.0, "pi"),
+        (FOPDT(1.0, 1.0, 1.0), 5.0, 60.0, "pid"),  # the delay stops it
+        (FOPDT(1.0, 1.0, 0.2), 0.05, 60.0, "pi"),  # too slow: too little lag for 60 deg
+    ],
+    ids=str,
+)
+def test_fopdts_get_the_crossover_and_margin_asked(plant, wc, pm, form):
+    check_fopdt(plant, wc, pm, form)
+
+
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     gain=st.floats(0.05, 20.0),
     time_constant=st.floats(0.05, 20.0),
     ratio=st.floats(0.01, 3.0),  # L / T
-    share=st.floats(0.05, 1.0),  # the crossover as a share of the delay's limit
+    share=st.floats(0.05, 1.0),  # the crossover as a share of 2 / L (the delay lags 115 deg)
     pm=st.floats(30.0, 75.0),
     form=st.sampled_from(["pid", "pi"]),
 )
@@ -155,27 +202,7 @@ def test_fopdts_get_the_crossover_and_margin_asked_wherever_feasible(
     gain, time_constant, ratio, share, pm, form
 ):
     delay = ratio * time_constant
-    plant = FOPDT(gain, time_constant, delay)
-    wc = share * 2.0 / delay  # the delay alone lags 115 deg at the top of the range
-    try:
-        design = tune_for(plant, bandwidth_rad_s=wc, phase_margin_deg=pm, form=form)
-    except InfeasibleDesignError as err:
-        # an FOPDT lags at most 90 deg plus its delay: the PID and PI are stopped by the delay
-        # (too much lag) or by too little lag (a slow crossover): "phase", with a faster one
-        assert err.limit in ("delay", "phase")
-        if err.limit == "delay":
-            assert math.degrees(wc * delay) > 90 + pm - 180 + (90 if form == "pid" else 0) - 90
-            assert err.max_bandwidth_rad_s is not None and err.max_bandwidth_rad_s < wc
-            check_meets(
-                tune_for(plant, bandwidth_rad_s=err.max_bandwidth_rad_s, phase_margin_deg=pm,
-                         form=form),
-                err.max_bandwidth_rad_s,
-                pm,
-            )  # fmt: skip
-        else:
-            assert err.min_bandwidth_rad_s is None or err.min_bandwidth_rad_s > wc
-        return
-    check_meets(design, wc, pm)
+    check_fopdt(FOPDT(gain, time_constant, delay), share * 2.0 / delay, pm, form)
 
 
 def test_a_python_control_transfer_function_works():
@@ -254,6 +281,10 @@ def test_the_sample_rate_stops_a_crossover_near_nyquist():
         tune_for(plant, bandwidth_rad_s=100.0, rate_hz=100.0)
     assert err2.value.limit == "sample rate"
     assert tune_for(plant, bandwidth_rad_s=100.0).crossover_rad_s == pytest.approx(100, rel=0.05)
+    # with no bandwidth asked, a lag without delay crosses over at the sample-rate limit
+    top = tune_for(plant, rate_hz=100.0)
+    assert top.requested_crossover_rad_s == pytest.approx(0.1 * math.pi * 100.0)
+    assert "(sample rate:" in top.notes[0]
     # the derivative filter is clipped to a quarter of the rate
     d = tune_for(plant, bandwidth_rad_s=30.0, rate_hz=100.0)
     assert d.d_cutoff_hz == pytest.approx(25.0)
@@ -271,6 +302,14 @@ def test_the_actuator_stops_a_crossover_whose_step_saturates():
     assert design.kp * spec.step_size <= spec.output_limits[1]
     # a smaller step is allowed faster
     assert tune_for(spec, bandwidth_rad_s=250.0, form="pi", step=5.0).kp > 0
+
+
+def test_the_error_survives_pickling_with_its_figures():
+    with pytest.raises(InfeasibleDesignError) as err:
+        tune_for(FOPDT(1.0, 1.0, 1.0), bandwidth_rad_s=5.0)
+    back = pickle.loads(pickle.dumps(err.value))
+    assert isinstance(back, ValueError) and str(back) == str(err.value)
+    assert (back.limit, back.max_bandwidth_rad_s) == ("delay", err.value.max_bandwidth_rad_s)
 
 
 def test_no_limit_means_a_bandwidth_must_be_given():
@@ -314,9 +353,24 @@ def test_a_reverse_acting_loop_is_designed_on_the_negated_model():
     check_meets(design, 60.0, 60.0)
     run = run_pid(spec, design.gains(), duration=0.5)
     assert run.output(spec.measurement)[-1] == pytest.approx(spec.step_size, rel=0.02)
-    # the same model given alone is refused: its gain is negative
-    with pytest.raises(ValueError, match="negative"):
-        tune_for(spec.model, bandwidth_rad_s=60.0)
+    # the same model given alone: the same gains, for a reverse-acting PID
+    alone = tune_for(spec.model, bandwidth_rad_s=60.0, form="pi", output_limits=(-5.0, 1.0))
+    assert alone.direction == "reverse" and alone.pid_kwargs()["direction"] == "reverse"
+    assert (alone.kp, alone.ki) == pytest.approx((design.kp, design.ki), rel=1e-9)
+    assert alone.output_limits == (-5.0, 1.0)  # the actuator's, as given
+    assert str(alone).endswith('output_limits=(-5.0, 1.0), direction="reverse")')
+    assert design.direction == "direct"  # the rig's loop negates the signals itself
+    if "direction" in inspect.signature(PID).parameters:  # the PID's reverse action
+        direct = model_loop(spec.model, rate_hz=1000.0)
+        run = run_pid(direct, alone.gains(), duration=0.5, direction="reverse")
+        assert run.output(direct.measurement)[-1] == pytest.approx(direct.step_size, rel=0.02)
+
+
+def test_a_reverse_acting_model_s_actuator_limit_is_in_the_actuator_s_frame():
+    # a positive step of a negative-gain process needs a negative command
+    with pytest.raises(InfeasibleDesignError, match=r"span \[-") as err:
+        tune_for(FOPDT(-2.0, 1.0, 0.1), bandwidth_rad_s=3.0, output_limits=(0.0, 10.0))
+    assert err.value.limit == "actuator" and "output limits (0, 10)" in str(err.value)
 
 
 # --- arguments ----------------------------------------------------------------------------------
@@ -361,7 +415,6 @@ def test_bad_arguments_are_refused_with_their_name(kwargs, error, match):
         ("no_such_rig", ValueError, "unknown loop"),
         (control.tf([1.0], [1.0, 1.0], 0.01), ValueError, "continuous-time"),
         (control.ss([[-1.0]], [[1.0, 1.0]], [[1.0]], [[0.0, 0.0]]), ValueError, "single-input"),
-        (FOPDT(-1.0, 1.0, 0.1), ValueError, "negative"),
         (Model((1.0,), (1.0, math.inf)), ValueError, "finite"),
     ],
 )
@@ -370,5 +423,52 @@ def test_bad_models_are_refused(model, error, match):
         tune_for(model, bandwidth_rad_s=1.0)
 
 
+def test_the_docstring_examples_run():
+    import doctest
+
+    from robustpid.tuning import tunefor
+
+    result = doctest.testmod(tunefor, verbose=False)
+    assert result.attempted >= 4 and result.failed == 0
+
+
 def test_forms_are_the_documented_ones():
     assert FORMS == ("p", "pi", "pd", "pid")
+
+
+# --- the figures of the tuning guide ---------------------------------------------------------
+
+GUIDE = Path(__file__).resolve().parents[1] / "docs" / "guides" / "tuning.md"
+
+
+def _guide_section() -> str:
+    text = GUIDE.read_text()
+    return text[text.index("## Placing the crossover: tune_for") :]
+
+
+def test_the_guides_table_is_what_tune_for_gives():
+    rows = re.findall(
+        r"^\| (\w+) \| ([\d.]+) rad/s \| ([\d.]+) \| ([\w ]+) \|$", _guide_section(), re.M
+    )
+    assert {r[0] for r in rows} == set(LOOPS)
+    for name, wc, ms, stop in rows:
+        design = tune_for(name)
+        assert f"{design.crossover_rad_s:.3g}" == wc
+        assert f"{design.ms:.2f}" == ms
+        assert design.notes[0].startswith(
+            f"crossover chosen: the fastest that meets every limit ({stop}:"
+        )
+
+
+def test_the_guides_other_figures_are_what_tune_for_gives():
+    section = " ".join(_guide_section().split())
+    plant = FOPDT(gain=2.0, time_constant=1.0, delay=0.1)
+    design = tune_for(plant, bandwidth_rad_s=3.0, phase_margin_deg=60)
+    assert f"print(design) # {design} " in section
+    with pytest.raises(InfeasibleDesignError) as err:
+        tune_for("pendulum", bandwidth_rad_s=3.0)
+    low = err.value.min_bandwidth_rad_s
+    assert low is not None and f"needs at least {low:.2g} rad/s" in section
+    with pytest.raises(InfeasibleDesignError, match=re.escape("Ms would be 157 at 19.7 rad/s")):
+        tune_for(plant, bandwidth_rad_s=19.7)
+    assert "at 19.7 rad/s would have Ms 157" in section

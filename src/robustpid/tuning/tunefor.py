@@ -10,12 +10,13 @@ rest is fixed by a documented choice.
 - ``"pi"``: ``C = kp (1 + 1/(Ti s))``; ``Ti`` sets the phase (between -90 and 0 deg).
 - ``"pd"``: ``C = kp + kd s / (1 + s / wf)``; ``kd`` sets the phase (0 to ``90 - atan(wc/wf)``).
 - ``"pid"``: ``C = kp (1 + 1/(Ti s) + Td s / (1 + s / wf))`` with ``Ti = 4 Td``
-  (:data:`TI_OVER_TD`: the two zeros of the unfiltered PID coincide at ``-1/(2 Td)``, the
-  classical choice of Ziegler and Nichols' PID and of Åström–Hägglund's loop shaping); ``Td``
-  sets the phase (-90 to ``90 - atan(wc/wf)`` deg), ``kp`` the gain.
+  (:data:`TI_OVER_TD`: the two zeros of the unfiltered PID coincide at ``-1/(2 Td)``; the
+  ratio of the Ziegler–Nichols PID rules, and the usual one of frequency-domain PID design);
+  ``Td`` sets the phase (-90 to ``90 - atan(wc/wf)`` deg), ``kp`` the gain.
 
 The derivative filter's cutoff is ``wf = 10 wc`` (:data:`FILTER_RATIO`), at most half the
-Nyquist frequency of the loop's sample rate where the model knows it (``rate_hz / 4`` [Hz]).
+Nyquist frequency of the loop's sample rate where the model knows it (``rate_hz / 4`` [Hz]); a
+rig loop's own derivative cutoff is not used, the design sets it.
 The gains are those of :class:`robustpid.PID` (parallel form: ``ki = kp / Ti``, ``kd = kp Td``)
 and the achieved figures are :func:`~robustpid.tuning.report.robustness_report`'s.
 """
@@ -23,16 +24,16 @@ and the achieved figures are :func:`~robustpid.tuning.report.robustness_report`'
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from robustpid._validate import choice, finite, limits, optional_positive, positive
+from robustpid.tuning import report as _report
 from robustpid.tuning.loops import LoopSpec, plant_loop
 from robustpid.tuning.models import FOPDT, IPDT, Model, PIDGains
-from robustpid.tuning.report import RobustnessReport, robustness_report
+from robustpid.tuning.report import RobustnessReport, controller_response, robustness_report
 
 __all__ = [
     "CROSSOVER_TOLERANCE",
@@ -40,6 +41,7 @@ __all__ = [
     "FORMS",
     "LIMITS",
     "MAX_LEAD_DEG",
+    "MS_CEILING_FACTOR",
     "MS_LIMIT",
     "NYQUIST_FRACTION",
     "PHASE_TOLERANCE_DEG",
@@ -63,6 +65,10 @@ NYQUIST_FRACTION = 0.1
 #: With no bandwidth asked: the largest maximum sensitivity allowed for a phase margin of 45 deg
 #: or more (see :func:`ms_limit`).
 MS_LIMIT = 1.7
+#: With a bandwidth asked: the largest Ms accepted, as a multiple of :func:`ms_limit` (3.4 for a
+#: margin of 45 deg or more). A loop that meets the margin at its crossover but comes closer to
+#: -1 elsewhere (an FOPDT with 80 deg of lead: Ms 157, a gain margin of 0.1 dB) is refused.
+MS_CEILING_FACTOR = 2.0
 #: With no bandwidth asked: the most phase lead [deg] the PD or PID may give at the crossover. More
 #: lead puts the controller's zeros far below the crossover (70 deg: the PID's double zero at
 #: ``wc / 8.5``; 83 deg: ``wc / 86``) and the step response creeps to the setpoint on them.
@@ -80,11 +86,13 @@ LIMITS: dict[str, str] = {
     "unstable pole": "the crossover is too low to stabilise an unstable pole of the model",
     "actuator": "the command for a setpoint step would leave the actuator's output limits",
     "sample rate": "the crossover is above the loop's sample rate allows",
-    "robustness": "the maximum sensitivity Ms is above the limit (with no bandwidth asked)",
+    "robustness": "the maximum sensitivity Ms is above the limit (ms_limit with no bandwidth "
+    "asked, twice that with one)",
     "stability": "the loop closed at that crossover is unstable (another crossover of the "
     "loop gain, or a resonance)",
 }
 
+_PADE_ORDER = 6  # the robustness report's
 _SEARCH_STEP = 2.0**0.25  # the grid of crossovers searched for the feasible range
 _BISECTIONS = 7
 
@@ -117,6 +125,13 @@ class InfeasibleDesignError(ValueError):
         self.limit = limit
         self.max_bandwidth_rad_s = max_bandwidth_rad_s
         self.min_bandwidth_rad_s = min_bandwidth_rad_s
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # pickled whole (a worker process's error reaches its caller with its figures)
+        return (
+            type(self),
+            (str(self), self.limit, self.max_bandwidth_rad_s, self.min_bandwidth_rad_s),
+        )
 
 
 def ms_limit(phase_margin_deg: float) -> float:
@@ -176,7 +191,11 @@ class Design:
     notes : tuple of str
         What the design chose or could not do (the P form's phase margin, a chosen crossover).
     model : Model
-        The model designed on (a reverse-acting rig loop's negated).
+        The model designed on: the one given, negated for a negative gain (and for a rig's
+        reverse-acting loop, whose loop negates the signals).
+    direction : {"direct", "reverse"}
+        ``"reverse"`` for a model whose gain is negative: the gains are those of the negated
+        loop, for ``PID(..., direction="reverse")`` (in :meth:`pid_kwargs`).
     """
 
     kp: float
@@ -195,6 +214,7 @@ class Design:
     feedforward: float = 0.0
     notes: tuple[str, ...] = ()
     model: Model | None = field(default=None, repr=False, compare=False)
+    direction: str = "direct"
 
     def gains(self) -> PIDGains:
         """The gains as :class:`~robustpid.tuning.models.PIDGains` (for the tuning functions)."""
@@ -207,11 +227,27 @@ class Design:
             self.notes,
         )
 
+    def report(self, **options: Any) -> RobustnessReport:
+        """The full robustness report of the gains on ``model``, with its time responses.
+
+        Parameters
+        ----------
+        **options
+            Further keywords of :func:`~robustpid.tuning.report.robustness_report`
+            (``step_size``, ``duration``, ...); the derivative cutoff is the design's.
+        """
+        if self.model is None:
+            raise ValueError("the design carries no model to report on")
+        return robustness_report(
+            self.model, self.gains(), derivative_cutoff_hz=self.d_cutoff_hz, **options
+        )
+
     def pid_kwargs(self) -> dict[str, Any]:
         """Keywords for :class:`robustpid.PID`: ``PID(**design.pid_kwargs())``.
 
-        The gains, the derivative cutoff when there is a derivative, and the output limits and
-        feed-forward where the model knows them (a rig's loop).
+        The gains, the derivative cutoff when there is a derivative, the output limits and
+        feed-forward where the model knows them (a rig's loop), and ``direction="reverse"`` for
+        a model whose gain is negative.
         """
         out: dict[str, Any] = {"kp": self.kp, "ki": self.ki, "kd": self.kd}
         if self.d_cutoff_hz is not None:
@@ -220,6 +256,8 @@ class Design:
             out["output_limits"] = self.output_limits
         if self.feedforward != 0.0:
             out["feedforward"] = self.feedforward
+        if self.direction != "direct":
+            out["direction"] = self.direction
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -244,6 +282,7 @@ class Design:
             "output_limits": list(self.output_limits),
             "feedforward": self.feedforward,
             "notes": list(self.notes),
+            "direction": self.direction,
             "pid_kwargs": {
                 k: list(v) if isinstance(v, tuple) else v for k, v in self.pid_kwargs().items()
             },
@@ -255,6 +294,8 @@ class Design:
         for key, value in self.pid_kwargs().items():
             if isinstance(value, tuple):
                 text = "(" + ", ".join("None" if v is None else _short(v) for v in value) + ")"
+            elif isinstance(value, str):
+                text = f'"{value}"'
             else:
                 text = _short(value)
             parts.append(f"{key}={text}")
@@ -276,6 +317,10 @@ class _Plant:
     poles: tuple[complex, ...]
     gain_sign: float  # angle of the leading coefficient ratio [rad]: 0 or pi
     offset_deg: float  # added to the factors' phase sum: the low-frequency anchor
+    pade: tuple[np.ndarray, np.ndarray] = (np.ones(1), np.ones(1))  # the report's Pade model
+    # a process whose gain is negative: designed negated (its limits and operating command
+    # too), for a PID run with direction="reverse"
+    reverse: bool = False
 
     @property
     def w_max_sampled(self) -> float:
@@ -374,21 +419,26 @@ def _plant(
     n_rhp_real = sum(1 for p in rhp if abs(p.imag) <= 1e-9 * scale)
     k_num, c_num = _lowest(base.num)
     k_den, c_den = _lowest(base.den)
-    if (c_num / c_den) * (-1.0) ** n_rhp_real < 0:
-        raise ValueError(
-            "model: its gain is negative (a reverse-acting loop: more command, less output); "
-            "design on the negated model and run the PID reverse acting"
-        )
+    reverse = (c_num / c_den) * (-1.0) ** n_rhp_real < 0
+    if reverse:  # more command, less output: the negated loop, with the actuator's frame
+        base = Model(tuple(-c for c in base.num), base.den, base.delay, base.name)
+        lims = _negated(lims)
+        u0 = -u0
     lead_num, lead_den = base.num[0], base.den[0]
     sign = 0.0 if lead_num / lead_den > 0 else math.pi
     # the low-frequency anchor: G ~ c s^k, arg = 90 k deg, and -180 deg for each real
     # unstable pole (1 / (s - a) starts at -180 and rises to -90)
     anchor = 90.0 * (k_num - k_den) - 180.0 * n_rhp_real
-    plant = _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, 0.0)
+    plant = _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, 0.0, reverse=reverse)
     small = 1e-9 * min(plant.scales())
     raw = plant.phase_deg(small, delay=False)
     offset = 360.0 * round((anchor - raw) / 360.0)
-    return _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, offset)
+    lti = base.lti(_PADE_ORDER)
+    pade = (
+        np.atleast_1d(np.squeeze(lti.num[0][0])).astype(float),
+        np.atleast_1d(np.squeeze(lti.den[0][0])).astype(float),
+    )
+    return _Plant(base, rate, lims, float(u0), size, rhp, zeros, poles, sign, offset, pade, reverse)
 
 
 # --- one design at one crossover -------------------------------------------------------------
@@ -449,32 +499,65 @@ def _figures(plant: _Plant, gains: PIDGains, cutoff_hz: float | None) -> Robustn
     )
 
 
+def _controller_polys(gains: PIDGains, cutoff_hz: float | None) -> tuple[np.ndarray, np.ndarray]:
+    # C(s) = kp + ki/s + kd s / (tf s + 1) as (numerator, denominator), highest power first
+    tf = 0.0 if cutoff_hz is None else 1.0 / (2.0 * math.pi * cutoff_hz)
+    lag = np.array([tf, 1.0]) if tf > 0 else np.ones(1)
+    num = np.polyadd(gains.kp * np.polymul(lag, [1.0, 0.0]), gains.kd * np.array([1.0, 0.0, 0.0]))
+    if gains.ki > 0:
+        num = np.polyadd(num, gains.ki * lag)
+        return num, np.polymul(lag, [1.0, 0.0])
+    return np.polydiv(num, [1.0, 0.0])[0], lag
+
+
+def _quick(plant: _Plant, gains: PIDGains, cutoff_hz: float | None) -> tuple[bool, int, float]:
+    # what the search needs, cheaply, as the report computes it: stability (the closed-loop
+    # poles with the report's Pade delay), the number of gain crossovers and Ms (the exact
+    # response on the report's grid)
+    nc, dc = _controller_polys(gains, cutoff_hz)
+    ng, dg = plant.pade
+    char = np.polyadd(np.polymul(dc, dg), np.polymul(nc, ng))
+    stable = bool(np.all(np.roots(char).real < 0))
+    w = _report._frequency_grid(plant.model, gains, cutoff_hz)
+    loop = controller_response(gains, w, cutoff_hz) * plant.model.frequency_response(w)
+    mag = np.abs(loop)
+    crossings = int(np.count_nonzero(np.diff(np.sign(mag - 1.0)) != 0))
+    ms = float(np.max(1.0 / np.abs(1.0 + loop)))
+    return stable, crossings, ms
+
+
 def _command_peak(
     plant: _Plant, gains: PIDGains, cutoff_hz: float | None, wc: float
 ) -> tuple[float, float]:
     # the command's range (min, max) for a setpoint step of plant.step from the operating
-    # point: u = (kp + ki/s) r / (1 + C G) (the derivative on the measurement, as PID's default)
-    import control
+    # point: u = (kp + ki/s) r / (1 + C G) (the derivative on the measurement, as PID's
+    # default), the delay as the report's Pade approximant
+    from scipy import signal
 
-    s = control.tf("s")
-    tf = 0.0 if cutoff_hz is None else 1.0 / (2.0 * math.pi * cutoff_hz)
-    c = gains.kp + gains.ki / s + gains.kd * s / (tf * s + 1.0)
-    ref = gains.kp + gains.ki / s if gains.ki > 0 else control.tf([gains.kp], [1.0])
-    u_r = control.minreal(ref / (1 + c * plant.model.lti()), verbose=False)
+    nc, dc = _controller_polys(gains, cutoff_hz)
+    ng, dg = plant.pade
+    char = np.polyadd(np.polymul(dc, dg), np.polymul(nc, ng))
+    if gains.ki > 0:  # C_r = (kp s + ki) / s and dc = s (tf s + 1): the s cancels
+        num = np.polymul(np.polymul([gains.kp, gains.ki], np.polydiv(dc, [1.0, 0.0])[0]), dg)
+    else:
+        num = np.polymul(gains.kp * dc, dg)
     horizon = 20.0 / wc + 5.0 * plant.model.delay
     if gains.ki > 0:
         horizon = max(horizon, min(5.0 * gains.ti, 200.0 / wc))
     t = np.linspace(0.0, horizon, 2001)
     with np.errstate(all="ignore"):
-        u = plant.step * np.squeeze(control.step_response(u_r, t).outputs)
-    u = np.append(u, plant.step * gains.kp)  # the kick at the step itself
+        _, y = signal.step((num, char), T=t)
+    u = plant.step * np.append(y, gains.kp)  # the kick at the step itself
     if not np.all(np.isfinite(u)):
         return (-math.inf, math.inf)
     return (plant.u0 + float(u.min()), plant.u0 + float(u.max()))
 
 
-def _attempt(plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | None) -> _Attempt:
-    # the design at wc, and the first limit it breaks
+def _attempt(
+    plant: _Plant, form: str, pm: float, wc: float, *, choosing: bool, full: bool = True
+) -> _Attempt:
+    # the design at wc, and the first limit it breaks; with full, judged by the robustness
+    # report, else (the search) by the same figures computed cheaply (see _quick)
     if wc > plant.w_max_sampled * (1.0 + 1e-9):
         return _Attempt(
             wc, None, None, "sample rate",
@@ -494,13 +577,13 @@ def _attempt(plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | 
     if form == "p":
         predicted = 180.0 + arg
         phi = 0.0
-        if not predicted > 0 or (ms_cap is not None and predicted < pm):
+        if not predicted > 0 or (choosing and predicted < pm):
             return _Attempt(
                 wc, None, None, _lag_limit(plant, wc, predicted, 0.0),
                 f"under P alone the phase margin at {wc:.4g} rad/s would be {predicted:.1f} deg "
                 f"(the model's phase there is {arg:.1f} deg)",
             )  # fmt: skip
-    elif ms_cap is not None and need > MAX_LEAD_DEG and hi > MAX_LEAD_DEG:
+    elif choosing and need > MAX_LEAD_DEG and hi > MAX_LEAD_DEG:
         return _Attempt(
             wc, None, None, _lag_limit(plant, wc, need, MAX_LEAD_DEG),
             f"a phase margin of {pm:g} deg at {wc:.4g} rad/s needs {need:.1f} deg of phase lead "
@@ -527,8 +610,15 @@ def _attempt(plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | 
     else:
         phi = math.radians(need)
     gains = _solve(form, m, phi, wc, r)
-    report = _figures(plant, gains, cutoff)
-    if not report.stable:
+    report: RobustnessReport | None = None
+    if full:
+        report = _figures(plant, gains, cutoff)
+        stable, ms, crossings = report.stable, report.ms, 1
+        got_wc, got_pm = report.crossover_rad_s, report.phase_margin_deg
+    else:
+        stable, crossings, ms = _quick(plant, gains, cutoff)
+        got_wc, got_pm = wc, predicted
+    if not stable:
         if plant.rhp_poles:
             fastest = max(abs(p) for p in plant.rhp_poles)
             return _Attempt(
@@ -540,23 +630,25 @@ def _attempt(plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | 
         return _Attempt(
             wc, gains, cutoff, "stability",
             f"the loop closed for a crossover of {wc:.4g} rad/s is unstable (the loop gain "
-            f"crosses 1 again, at {report.crossover_rad_s:.4g} rad/s, or a resonance)",
+            "crosses 1 more than once, or a resonance)",
             report, slower=None,
         )  # fmt: skip
-    off_wc = abs(report.crossover_rad_s / wc - 1.0) > CROSSOVER_TOLERANCE
-    off_pm = abs(report.phase_margin_deg - predicted) > PHASE_TOLERANCE_DEG
-    if off_wc or off_pm:
+    off_wc = abs(got_wc / wc - 1.0) > CROSSOVER_TOLERANCE
+    off_pm = abs(got_pm - predicted) > PHASE_TOLERANCE_DEG
+    if off_wc or off_pm or crossings > 1:
         return _Attempt(
             wc, gains, cutoff, "stability",
             f"the loop designed for {wc:.4g} rad/s and {predicted:.1f} deg crosses over at "
-            f"{report.crossover_rad_s:.4g} rad/s with {report.phase_margin_deg:.1f} deg (another "
-            "crossover of the loop gain)",
+            f"{got_wc:.4g} rad/s with {got_pm:.1f} deg (another crossover of the loop gain)",
             report, slower=None,
         )  # fmt: skip
     if plant.output_limits != (None, None):
         u_lo, u_hi = _command_peak(plant, gains, cutoff, wc)
         lim_lo, lim_hi = plant.output_limits
         if (lim_hi is not None and u_hi > lim_hi) or (lim_lo is not None and u_lo < lim_lo):
+            if plant.reverse:  # said in the actuator's own frame
+                u_lo, u_hi = -u_hi, -u_lo
+                lim_lo, lim_hi = _negated((lim_lo, lim_hi))
             return _Attempt(
                 wc, gains, cutoff, "actuator",
                 f"a setpoint step of {plant.step:.4g} asks the command to span "
@@ -564,12 +656,22 @@ def _attempt(plant: _Plant, form: str, pm: float, wc: float, *, ms_cap: float | 
                 f"({_bound(lim_lo)}, {_bound(lim_hi)})",
                 report,
             )  # fmt: skip
-    if ms_cap is not None and not report.ms <= ms_cap:
+    ms_cap = ms_limit(pm) if choosing else MS_CEILING_FACTOR * ms_limit(pm)
+    if not ms <= ms_cap:
+        rule = "a chosen crossover's limit" if choosing else "the ceiling for any crossover"
         return _Attempt(
             wc, gains, cutoff, "robustness",
-            f"Ms would be {report.ms:.3g} at {wc:.4g} rad/s, above {ms_cap:.3g}", report,
+            f"Ms would be {ms:.3g} at {wc:.4g} rad/s, above {ms_cap:.3g} ({rule}: the loop "
+            "would come that close to -1 elsewhere)",
+            report,
         )  # fmt: skip
     return _Attempt(wc, gains, cutoff, None, "", report, predicted)
+
+
+def _negated(lims: tuple[float | None, float | None]) -> tuple[float | None, float | None]:
+    # the limits of -u: (-high, -low)
+    lo, hi = lims
+    return (None if hi is None else 0.0 - hi, None if lo is None else 0.0 - lo)
 
 
 def _bound(v: float | None) -> str:
@@ -597,38 +699,56 @@ def _search_bounds(plant: _Plant) -> tuple[float, float]:
     return lo, max(hi, lo * 10.0)
 
 
-def _boundary(ok: Callable[[float], _Attempt], good: _Attempt, bad: float) -> _Attempt:
-    # bisect (on a log scale) between a feasible and an infeasible crossover
-    lo, hi = good.wc, bad
-    best = good
-    for _ in range(_BISECTIONS):
-        mid = math.sqrt(lo * hi)
-        a = ok(mid)
-        if a.limit is None:
-            best, lo = a, mid
-        else:
-            hi = mid
-    return best
+class _Judge:
+    # the design at a crossover, cheaply (the search) or by the robustness report (its result)
+    def __init__(self, plant: _Plant, form: str, pm: float, choosing: bool) -> None:
+        self.plant, self.form, self.pm, self.choosing = plant, form, pm, choosing
+
+    def quick(self, wc: float) -> _Attempt:
+        return _attempt(self.plant, self.form, self.pm, wc, choosing=self.choosing, full=False)
+
+    def full(self, wc: float) -> _Attempt:
+        return _attempt(self.plant, self.form, self.pm, wc, choosing=self.choosing, full=True)
+
+    def boundary(self, good: _Attempt, bad: float) -> _Attempt | None:
+        # bisect (on a log scale) between a feasible and an infeasible crossover, then judge the
+        # feasible end by the report (or, failing that, the feasible grid point)
+        lo, hi = good.wc, bad
+        for _ in range(_BISECTIONS):
+            mid = math.sqrt(lo * hi)
+            if self.quick(mid).limit is None:
+                lo = mid
+            else:
+                hi = mid
+        for w in (lo, good.wc):
+            a = self.full(w)
+            if a.limit is None:
+                return a
+        return None
 
 
-def _fastest(
-    plant: _Plant, form: str, pm: float, ms_cap: float | None
-) -> tuple[_Attempt, _Attempt | None]:
+def _fastest(plant: _Plant, form: str, pm: float) -> tuple[_Attempt, _Attempt | None]:
     # the fastest feasible crossover (and the attempt just above it that failed, None if the
-    # top of the search was feasible)
-    def ok(w: float) -> _Attempt:
-        return _attempt(plant, form, pm, w, ms_cap=ms_cap)
-
+    # top of the search was feasible), searched from the top down
+    judge = _Judge(plant, form, pm, True)
     lo, hi = _search_bounds(plant)
     w = hi
     above: _Attempt | None = None
     while w >= lo:
-        a = ok(w)
+        a = judge.quick(w)
         if a.limit is None:
             if above is None:
-                return a, None
-            return _boundary(ok, a, above.wc), above
-        above = a
+                top = judge.full(w)
+                if top.limit is None:
+                    return top, None
+                above = top
+            else:
+                best = judge.boundary(a, above.wc)
+                if best is not None:
+                    return best, above
+                above = judge.full(w)
+        else:
+            above = a
         w /= _SEARCH_STEP
     assert above is not None
     raise InfeasibleDesignError(
@@ -643,24 +763,26 @@ def _neighbours(
 ) -> tuple[float | None, float | None]:
     # the largest feasible crossover below the one that failed, or (when its limit is a lower
     # bound, or nothing is below) the smallest above it; None where none is found
-    def ok(w: float) -> _Attempt:
-        return _attempt(plant, form, pm, w, ms_cap=None)
-
+    judge = _Judge(plant, form, pm, False)
     lo, hi = _search_bounds(plant)
     step = _SEARCH_STEP**2
     if failed.slower is not False:
         w, prev = failed.wc / step, failed.wc
         while w >= lo:
-            a = ok(w)
+            a = judge.quick(w)
             if a.limit is None:
-                return _boundary(ok, a, prev).wc, None
+                best = judge.boundary(a, prev)
+                if best is not None:
+                    return best.wc, None
             prev, w = w, w / step
     if failed.slower is not True:
         w, prev = failed.wc * step, failed.wc
         while w <= hi:
-            a = ok(w)
+            a = judge.quick(w)
             if a.limit is None:
-                return None, _boundary(ok, a, prev).wc
+                best = judge.boundary(a, prev)
+                if best is not None:
+                    return None, best.wc
             prev, w = w, w * step
     return None, None
 
@@ -699,9 +821,10 @@ def tune_for(
         or its :class:`~robustpid.tuning.loops.LoopSpec` (the linearised model, the controller
         rate, the actuator's limits, the operating command and the rig's setpoint step), a
         :class:`~robustpid.tuning.models.Model`, a FOPDT or IPDT, or a continuous-time SISO
-        python-control ``TransferFunction`` or ``StateSpace``. Its gain must be positive (more
-        command, more output; an unstable model's sign at high frequency); a rig's
-        reverse-acting loop is negated as its loop negates the signals.
+        python-control ``TransferFunction`` or ``StateSpace``. A model whose gain is negative
+        (less output for more command: the static gain's sign, an unstable model's at high
+        frequency) is designed negated, for a reverse-acting PID (:attr:`Design.direction`); a
+        rig's reverse-acting loop is negated as its loop negates the signals.
     bandwidth_rad_s : float or None
         The gain crossover asked [rad/s], finite and > 0; ``None``: the fastest (see above).
     phase_margin_deg : float
@@ -729,11 +852,13 @@ def tune_for(
     InfeasibleDesignError
         When the request cannot be met: the message names the limit (``error.limit``, one of
         :data:`LIMITS`: the delay, the model's phase, an unstable pole, the actuator, the sample
-        rate, stability) and the largest feasible crossover below the one asked
+        rate, stability, robustness: an Ms above twice :func:`ms_limit`, where the loop meets
+        the margin at its crossover but comes close to -1 elsewhere) and the largest feasible
+        crossover below the one asked
         (``error.max_bandwidth_rad_s``), or the smallest above it where none is below
         (``error.min_bandwidth_rad_s``: an unstable pole).
     TypeError, ValueError
-        For an argument of the wrong type or out of range, or a model with a negative gain.
+        For an argument of the wrong type or out of range.
 
     Examples
     --------
@@ -755,17 +880,25 @@ def tune_for(
     plant = _plant(model, rate_hz, output_limits, step)
     notes: list[str] = []
     if wc_asked is None:
-        a, above = _fastest(plant, form, pm, ms_limit(pm))
+        a, above = _fastest(plant, form, pm)
         if above is None and plant.rate_hz is None and plant.model.delay == 0:
             raise ValueError(
                 "bandwidth_rad_s: nothing in the model limits the crossover (no dead time, no "
                 "sample rate, no actuator limit stops it up to "
                 f"{a.wc:.3g} rad/s): give bandwidth_rad_s, or rate_hz or output_limits"
             )
-        stop = "the top of the search" if above is None else f"{above.limit}: {above.reason}"
+        if above is not None:
+            stop = f"{above.limit}: {above.reason}"
+        elif plant.rate_hz is not None and a.wc >= plant.w_max_sampled * (1.0 - 1e-9):
+            stop = (
+                f"sample rate: {NYQUIST_FRACTION:g} of the Nyquist frequency of the "
+                f"{plant.rate_hz:g} Hz loop"
+            )
+        else:
+            stop = "the top of the search"
         notes.append(f"crossover chosen: the fastest that meets every limit ({stop})")
     else:
-        a = _attempt(plant, form, pm, wc_asked, ms_cap=None)
+        a = _attempt(plant, form, pm, wc_asked, choosing=False)
         if a.limit is not None:
             below, above_wc = _neighbours(plant, form, pm, a)
             if below is not None:
@@ -789,6 +922,12 @@ def tune_for(
             f"form p sets only the gain: the phase margin is {rep.phase_margin_deg:.1f} deg "
             f"(asked {pm:g} deg)"
         )
+    limits_given = _negated(plant.output_limits) if plant.reverse else plant.output_limits
+    if plant.reverse:
+        notes.append(
+            "the model's gain is negative: the gains are the negated loop's, for "
+            'PID(..., direction="reverse")'
+        )
     gm_db = 20.0 * math.log10(rep.gain_margin) if math.isfinite(rep.gain_margin) else math.inf
     grm = rep.gain_reduction_margin
     grm_db = 20.0 * math.log10(grm) if grm > 0 else None
@@ -805,8 +944,9 @@ def tune_for(
         requested_crossover_rad_s=a.wc,
         requested_phase_margin_deg=pm,
         gain_reduction_margin_db=grm_db,
-        output_limits=plant.output_limits,
-        feedforward=plant.u0,
+        output_limits=limits_given,
+        feedforward=-plant.u0 if plant.reverse else plant.u0,
         notes=tuple(notes),
         model=plant.model,
+        direction="reverse" if plant.reverse else "direct",
     )

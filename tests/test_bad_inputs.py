@@ -540,6 +540,7 @@ ZERO_ALLOWED = {
     ("bench", "--ceiling-episodes"),  # 0 skips the push ceiling
     ("loop-check", "--pin"),  # CPU 0
     ("loop-check", "--spin-us"),  # no spin
+    ("tune", "--port"),  # a free port
 }
 #: positional arguments that take free text, checked by the command against its list
 FREE_TEXT = {
@@ -555,6 +556,8 @@ FREE_TEXT = {
     ("tune", "--setpoint"),
     ("tune", "--measurement"),
     ("tune", "--command"),
+    ("tune", "--host"),
+    ("tune", "--fopdt"),
 }
 NUMBER_TEXTS = ("-1", "0", "nan", "inf", "-inf", "1e308", "1e400", "abc", "")
 

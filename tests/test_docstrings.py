@@ -37,6 +37,7 @@ MODULES = [
     "robustpid.sweep",
     "robustpid.telemetry",
     "robustpid.logs",
+    "robustpid.web",
 ]
 
 

@@ -387,6 +387,9 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "analysis": ("numpy", "scipy", "control"),
     "mujoco": ("numpy", "mujoco"),
     "bench": ("numpy", "scipy", "matplotlib", "tqdm"),
+    "cluster": ("dask",),  # dask[distributed]
+    "logs": ("numpy", "scipy", "control", "mcap", "pyulog", "rosbags"),
+    "web": ("numpy", "scipy", "control", "starlette", "uvicorn", "plotly"),
 }
 
 

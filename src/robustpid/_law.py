@@ -25,7 +25,9 @@ Rules the template keeps so that the specialisation is a plain substitution: a f
 in a condition (an ``if``, a conditional expression, an ``except`` clause's type); without
 ``FILTER`` the raw derivative is the derivative state, so ``raw`` is renamed ``ds`` (and the
 copy ``ds = ds`` dropped); the settings a law reads are unpacked from ``self._cfg`` in the order
-of :data:`CFG_FIELDS`, and a specialised law unpacks only the ones it reads.
+of :data:`CFG_FIELDS`, and a specialised law unpacks only the ones it reads (a law with
+``SCHED`` reads the gains ``kp``, ``ki``, ``kd``, ``b`` from ``self._gains`` instead, which a
+schedule value replaces in place at every tick: ``robustpid.pid.PID._scheduled``).
 
 The feature a flag stands for is its name in lower case (``SLEW``: ``"slew"``). Which features
 a controller uses, and the values of the settings its law reads, come from its settings record
@@ -54,6 +56,7 @@ __all__ = [
     "law_for",
     "plain_class",
     "reference",
+    "settings_index",
 ]
 
 #: Fault codes left in :attr:`PID.last_fault`.
@@ -110,9 +113,13 @@ def _template(
     ) -> float:
         if CALL:
             setpoint = self._setpoint
-        # a gain schedule publishes the gains at schedule_value (new gains make the unpack
-        # below re-seed the integral, as a retune does); a bad value holds the last gains
-        if SCHED and schedule_value is not None:
+        # a gain schedule takes the gains at schedule_value without a bump (in place, or through
+        # the retune below: see PID._scheduled); a bad value holds the last gains
+        if (
+            SCHED
+            and schedule_value is not None
+            and (schedule_value != self._scheduled_at or schedule_value.__class__ is not float)
+        ):
             self._scheduled(schedule_value)
         # _cfg is None after new gains were published (PID.tunings), and another thread changing
         # a setting may leave this function and _cfg of different configurations for a moment
@@ -150,6 +157,11 @@ def _template(
                 measurement_rate=measurement_rate,
                 feedforward=feedforward,
             )
+        if SCHED:
+            # a scheduled law reads its gains from _gains, not from _cfg (which holds them too,
+            # and which a law with a schedule does not unpack them from), so that new gains at
+            # every tick cost no new settings tuple
+            kp, ki, kd, b = self._gains
         if dt is None:
             return self._clocked(setpoint, measurement, measurement_rate, feedforward)
         # a dt that is not a float is converted (an int, numpy's float32, which would otherwise
@@ -534,6 +546,9 @@ def _live(stmts: list[ast.stmt]) -> list[ast.stmt]:
     return kept
 
 
+_LIVE_GAINS = ("kp", "ki", "kd", "b")  # the gains a scheduled law reads from PID._gains
+
+
 def _specialised_tree(feats: frozenset[str]) -> tuple[ast.FunctionDef, tuple[str, ...]]:
     # The law's function definition for ``feats`` and the settings it unpacks.
     flags = _flags(feats)
@@ -557,6 +572,8 @@ def _specialised_tree(feats: frozenset[str]) -> tuple[ast.FunctionDef, tuple[str
         for n in ast.walk(tree)
         if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load) and n.id in CFG_FIELDS
     }
+    if flags["SCHED"]:
+        read -= set(_LIVE_GAINS)  # (read from PID._gains)
     fields = tuple(f for f in CFG_FIELDS if f in read)
     unpack = _cfg_unpack(tree)
     target = unpack.targets[0]
@@ -682,6 +699,24 @@ def reference(feats: frozenset[str]) -> Law:
         return general_call(self, 0.0, measurement, *args, **kwargs)
 
     return Law(update, call, feats, CFG_FIELDS)
+
+
+def settings_index(feats: frozenset[str], name: str) -> int:
+    """Where the setting ``name`` is in the tuple the law for ``feats`` unpacks (``PID._cfg``).
+
+    0 if that law does not read it (position 0 is the feature set itself). A gain schedule
+    replaces back-calculation's ``tt_inv``, which depends on the gains, this way at every
+    tick (the gains themselves a scheduled law reads from ``PID._gains``).
+
+    Parameters
+    ----------
+    feats : frozenset of str
+        A feature set, as ``PID._features`` returns it (the first item of ``PID._cfg``).
+    name : str
+        One of :data:`CFG_FIELDS`.
+    """
+    fields = law_for(feats).fields
+    return 1 + fields.index(name) if name in fields else 0
 
 
 # ---------------------------------------------------------------------------- binding

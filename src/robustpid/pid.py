@@ -40,6 +40,8 @@ from robustpid._law import FAULT_SCHEDULE as FAULT_SCHEDULE
 from robustpid._law import FAULT_SCHEDULE_RANGE as FAULT_SCHEDULE_RANGE
 from robustpid._law import FAULT_STEP as FAULT_STEP
 from robustpid._law import install, plain_class
+from robustpid._law import law_for as _law_for
+from robustpid._law import settings_index as _settings_index
 from robustpid.schedule import GainSchedule
 
 __all__ = ["ANTI_WINDUP_STRATEGIES", "DIRECTIONS", "DT_POLICIES", "PID", "PIDComponents"]
@@ -479,7 +481,10 @@ class _Settings:
 
 
 _CONFIGURING = threading.RLock()  # held by PID._configure
+_try_configuring = _CONFIGURING.acquire  # (a scheduled update's fast path, never waiting)
+_end_configuring = _CONFIGURING.release
 _AW_FEATURES = {"clamp": "clamp", "conditional": "cond", "back_calculation": "back"}
+_BACK_CALCULATION = ANTI_WINDUP_STRATEGIES.index("back_calculation")  # (PID._aw)
 _FIELDS = {f.name: f for f in dataclasses.fields(_Settings)}
 
 
@@ -1371,16 +1376,15 @@ class PID:
         return out
 
     def _scheduled(self, value: float) -> None:
-        # update(..., schedule_value=value) with a gain schedule: publish the gains at ``value``
-        # (the next unpack re-seeds the integral, as a retune does), or hold the last ones and
-        # count a fault for a value that is not finite or beyond the table's tolerance
+        # update(..., schedule_value=value) with a gain schedule, for a value other than the
+        # last one: take the gains at ``value`` without a bump, or hold the last ones and count
+        # a fault for a value that is not finite or beyond the table's tolerance. The law calls
+        # this before it reads _cfg, so that this tick runs with the new gains.
         if value.__class__ is not float:
             value = _real("schedule_value", value)
-        if value == self._scheduled_at:  # the same value as last time: the same gains
-            return
-        schedule = self._settings.schedule
-        assert schedule is not None  # (only a scheduled law calls this)
-        gains = schedule.lookup(value)
+            if value == self._scheduled_at:  # the same value as last time: the same gains
+                return
+        gains = self._settings.schedule.lookup(value)  # type: ignore[union-attr]  # (scheduled)
         if gains is None:
             self.fault_count += 1
             self.last_fault = FAULT_SCHEDULE if value - value else FAULT_SCHEDULE_RANGE
@@ -1389,12 +1393,50 @@ class PID:
         target = self._target
         new = (kp, ki, kd, target[3] if b is None else b)
         if new != target:
-            self._target = new
-            self._cfg = None  # the next unpack re-seeds the integral and takes them
+            running = self._gains
+            # In place (the value changes at every tick): the integral re-seeded exactly as the
+            # retune does, then the gains the scheduled law reads (PID._gains) replaced. Else
+            # (gains published by hand and not taken yet, or a setpoint weight that crosses 1,
+            # which selects another law) the retune at the next unpack does it.
+            if target is running and (new[3] != 1.0) is (running[3] != 1.0):
+                self._reseed_for(new)
+                if self._aw == _BACK_CALCULATION:
+                    self._regain_tracking(new)
+                self._gains = self._target = new
+            else:
+                self._target = new
+                self._cfg = None  # the next unpack re-seeds the integral and takes them
         self._scheduled_at = value
+
+    def _regain_tracking(self, new: tuple[float, float, float, float]) -> None:
+        # back-calculation's 1 / Tt, which depends on the gains, replaced in the law's settings
+        # (under the setters' lock, taken without waiting: a setter at work re-selects the law,
+        # which then takes the new gains from PID._gains, so no setting it installs is undone)
+        if not _try_configuring(False):
+            self._cfg = None
+            return
+        try:
+            cfg = self._cfg
+            if cfg is None:
+                return  # (re-selected at the unpack)
+            i = _settings_index(cfg[0], "tt_inv")
+            if not i or len(cfg) != len(_law_for(cfg[0]).fields) + 1:
+                self._cfg = None  # (not a specialised law's settings: re-select)
+                return
+            tt_inv = self._settings.tracking_inverse(new[0], new[1], new[2])
+            self._cfg = (*cfg[:i], tt_inv, *cfg[i + 1 :])
+        finally:
+            _end_configuring()
 
     def _retune(self) -> None:
         new = self._target
+        self._reseed_for(new)
+        self._gains = new
+        self._compile()
+
+    def _reseed_for(self, new: tuple[float, float, float, float]) -> None:
+        # the integral that keeps the command where it is as the gains go from self._gains to
+        # ``new`` (Astrom-Hagglund's bumpless parameter change, see tunings)
         kp0, _, kd0, b0 = self._gains
         kp1, _, kd1, b1 = new
         y = self._prev_meas
@@ -1428,9 +1470,12 @@ class PID:
             else:
                 seeded = integral + (kp0 * e0 - kp1 * e1 + (kd0 - kd1) * ds)
             if seeded - seeded == 0.0:  # else a term overflowed: no seed, the retune takes the step
-                self._integral = min(max(seeded, self._i_min), self._i_max)
-        self._gains = new
-        self._compile()
+                # (min(max(seeded, i_min), i_max), without the builtins' cost)
+                i_min = self._i_min
+                if i_min > seeded:
+                    seeded = i_min
+                i_max = self._i_max
+                self._integral = i_max if i_max < seeded else seeded
 
     def __call__(
         self,

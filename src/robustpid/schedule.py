@@ -27,6 +27,10 @@ __all__ = ["GainSchedule"]
 DEFAULT_TOLERANCE_SHARE = 0.1
 
 _Gains = tuple[float, float, float, float | None]
+# one segment of the table, between breakpoints i and i + 1: (x_i, x_{i+1} - x_i, then for
+# each of kp, ki, kd, setpoint_weight its value at x_i and its change to x_{i+1}; without a
+# weight column the weight's value is None, its change 0)
+_Segment = tuple[float, float, float, float, float, float, float, float, float | None, float]
 
 
 def _column(name: str, values: object, n: int, default: float | None) -> tuple[float, ...] | None:
@@ -91,6 +95,10 @@ class GainSchedule:
     kd: Sequence[float] | float | None = field(default=None, kw_only=True)
     setpoint_weight: Sequence[float] | float | None = field(default=None, kw_only=True)
     tolerance: float | None = field(default=None, kw_only=True)
+    # what lookup reads, precomputed once (see _precomputed)
+    _table: tuple[float, float, tuple[float, ...], tuple[_Segment, ...], _Gains, _Gains] = field(
+        init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         points = self.breakpoints
@@ -118,6 +126,39 @@ class GainSchedule:
         elif tol != math.inf:
             tol = _validate.nonnegative("tolerance", tol)
         set_(self, "tolerance", float(tol))
+        set_(self, "_table", self._precomputed())
+
+    def _precomputed(
+        self,
+    ) -> tuple[float, float, tuple[float, ...], tuple[_Segment, ...], _Gains, _Gains]:
+        # (lowest accepted value, highest, the breakpoints, the segments, the gains at the
+        # first and at the last breakpoint). The differences are those the interpolation
+        # ``g[i] + (x - x[i]) / (x[i+1] - x[i]) * (g[i+1] - g[i])`` forms, in its order: a
+        # lookup gives the same floats as that formula computed whole at each call.
+        xs: tuple[float, ...] = self.breakpoints  # type: ignore[assignment]  # (checked)
+        kp: tuple[float, ...] = self.kp  # type: ignore[assignment]
+        ki: tuple[float, ...] = self.ki  # type: ignore[assignment]
+        kd: tuple[float, ...] = self.kd  # type: ignore[assignment]
+        b: tuple[float, ...] | None = self.setpoint_weight  # type: ignore[assignment]
+        tol: float = self.tolerance  # type: ignore[assignment]
+        segments = tuple(
+            (
+                xs[i],
+                xs[i + 1] - xs[i],
+                kp[i],
+                kp[i + 1] - kp[i],
+                ki[i],
+                ki[i + 1] - ki[i],
+                kd[i],
+                kd[i + 1] - kd[i],
+                None if b is None else b[i],
+                0.0 if b is None else b[i + 1] - b[i],
+            )
+            for i in range(len(xs) - 1)
+        )
+        first = (kp[0], ki[0], kd[0], None if b is None else b[0])
+        last = (kp[-1], ki[-1], kd[-1], None if b is None else b[-1])
+        return (xs[0] - tol, xs[-1] + tol, xs, segments, first, last)
 
     @property
     def range(self) -> tuple[float, float]:
@@ -141,7 +182,10 @@ class GainSchedule:
             :meth:`lookup`).
         """
         x = _validate.finite("value", value)
-        return self._interpolated(x)
+        xs: tuple[float, ...] = self.breakpoints  # type: ignore[assignment]  # (checked)
+        gains = self.lookup(min(max(x, xs[0]), xs[-1]))
+        assert gains is not None  # (a value inside the table)
+        return gains
 
     def lookup(self, value: float) -> _Gains | None:
         """The gains at ``value`` (clamped to the table within the tolerance), or ``None``.
@@ -154,28 +198,14 @@ class GainSchedule:
         value : float
             The scheduling variable [the variable's units].
         """
-        xs = self.breakpoints
-        tol: float = self.tolerance  # type: ignore[assignment]  # (a float once checked)
-        if not (xs[0] - tol <= value <= xs[-1] + tol):  # (NaN fails both)
+        # (called at every tick whose value changed: no validation, one bisection)
+        low, high, xs, segments, first, last = self._table
+        if not (low <= value <= high):  # (NaN fails both)
             return None
-        return self._interpolated(value)
-
-    def _interpolated(self, x: float) -> _Gains:
-        xs = self.breakpoints
-        kp: tuple[float, ...] = self.kp  # type: ignore[assignment]  # (tuples once checked)
-        ki: tuple[float, ...] = self.ki  # type: ignore[assignment]
-        kd: tuple[float, ...] = self.kd  # type: ignore[assignment]
-        b: tuple[float, ...] | None = self.setpoint_weight  # type: ignore[assignment]
-        if x <= xs[0]:
-            return (kp[0], ki[0], kd[0], None if b is None else b[0])
-        if x >= xs[-1]:
-            return (kp[-1], ki[-1], kd[-1], None if b is None else b[-1])
-        j = bisect.bisect_right(xs, x)
-        i = j - 1
-        w = (x - xs[i]) / (xs[j] - xs[i])
-        return (
-            kp[i] + w * (kp[j] - kp[i]),
-            ki[i] + w * (ki[j] - ki[i]),
-            kd[i] + w * (kd[j] - kd[i]),
-            None if b is None else b[i] + w * (b[j] - b[i]),
-        )
+        if value <= xs[0]:
+            return first
+        if value >= xs[-1]:
+            return last
+        x0, width, kp, dkp, ki, dki, kd, dkd, b, db = segments[bisect.bisect_right(xs, value) - 1]
+        w = (value - x0) / width
+        return (kp + w * dkp, ki + w * dki, kd + w * dkd, None if b is None else b + w * db)

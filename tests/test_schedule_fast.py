@@ -1,0 +1,128 @@
+"""A schedule value that changes at every tick takes the fast path (the gains replaced in place,
+the integral re-seeded without re-selecting the law): it must give exactly what the retune path
+gives, i.e. a controller without a schedule whose gains are assigned by hand before each update."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from robustpid import PID, GainSchedule, wrap_angle
+from robustpid._law import law_for, settings_index
+from robustpid.pid import FAULT_SCHEDULE, FAULT_SCHEDULE_RANGE
+
+BREAKPOINTS = [0.7, 0.85, 1.0]
+
+
+def _squash(e: float) -> float:
+    return 2.0 * math.tanh(0.5 * e)
+
+
+@st.composite
+def configs(draw: st.DrawFn) -> tuple[dict[str, Any], GainSchedule]:
+    cfg: dict[str, Any] = {
+        "anti_windup": draw(st.sampled_from(["none", "clamp", "conditional", "back_calculation"])),
+        "output_limits": draw(st.sampled_from([(None, None), (-1.0, 1.0), (-0.3, 2.0)])),
+    }
+    if draw(st.booleans()):
+        cfg["deadband"] = draw(st.sampled_from([0.01, 0.2]))
+    if draw(st.booleans()):
+        cfg["error_map"] = draw(st.sampled_from([wrap_angle, _squash]))
+    if draw(st.booleans()):
+        cfg["direction"] = "reverse"
+    if draw(st.booleans()):
+        cfg["derivative_cutoff_hz"] = 20.0
+    if draw(st.booleans()):
+        cfg["feedforward"] = 0.2
+    if draw(st.booleans()):
+        cfg["integral_limits"] = (-0.8, 0.8)
+    if draw(st.booleans()):
+        cfg["output_rate_limit"] = 50.0
+    weight = draw(st.sampled_from(["none", "fixed", "column", "crossing"]))
+    if weight == "fixed":
+        cfg["setpoint_weight"] = 0.6
+    gain = st.floats(0.0, 4.0, allow_nan=False)
+    n = len(BREAKPOINTS)
+    kp = draw(st.lists(gain, min_size=n, max_size=n))
+    ki = draw(st.lists(gain, min_size=n, max_size=n))
+    if draw(st.booleans()):
+        ki[draw(st.integers(0, n - 1))] = 0.0  # a P(D) stretch: no integrator to re-seed
+    kd = draw(st.lists(st.floats(0.0, 0.2), min_size=n, max_size=n))
+    b = {"column": [0.5, 0.8, 0.9], "crossing": [0.5, 1.0, 1.5]}.get(weight)
+    return cfg, GainSchedule(BREAKPOINTS, kp=kp, ki=ki, kd=kd, setpoint_weight=b)
+
+
+# the scheduling variable: mostly a new value every tick, sometimes the same again, a bad reading
+# or one beyond the tolerance
+values = st.one_of(
+    st.floats(0.66, 1.04),
+    st.floats(0.66, 1.04),
+    st.floats(0.66, 1.04),
+    st.sampled_from([math.nan, math.inf, 0.5, 1.5, 0.7, 1.0]),
+)
+samples = st.tuples(
+    st.floats(-2.0, 2.0),  # setpoint
+    st.floats(-2.0, 2.0),  # measurement
+    st.sampled_from([0.001, 0.002, 0.0007]),  # dt
+    values,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(config=configs(), seq=st.lists(samples, min_size=2, max_size=40), change=st.integers(0, 40))
+def test_a_value_changing_every_tick_gives_what_the_retune_by_hand_gives(
+    config: tuple[dict[str, Any], GainSchedule], seq: list, change: int
+) -> None:
+    cfg, schedule = config
+    fast = PID(1.0, 0.5, 0.01, schedule=schedule, **cfg)
+    byhand = PID(1.0, 0.5, 0.01, **cfg)
+    faults = 0
+    for k, (sp, y, dt, x) in enumerate(seq):
+        if k == change:  # a setting changed between ticks is kept, the gains too
+            fast.output_limits = byhand.output_limits = (-0.5, 0.5)
+        gains = schedule.lookup(x)
+        if gains is None:
+            faults += 1
+        else:
+            kp, ki, kd, b = gains
+            new = (kp, ki, kd, byhand.setpoint_weight if b is None else b)
+            if new != (*byhand.tunings, byhand.setpoint_weight):  # (the same gains: no retune)
+                byhand.tunings = (kp, ki, kd)
+                byhand.setpoint_weight = new[3]
+        u = fast.update(sp, y, dt, schedule_value=x)
+        v = byhand.update(sp, y, dt)
+        assert u == v, k
+        assert fast.integral == byhand.integral, k
+        assert fast.tunings == byhand.tunings and fast.setpoint_weight == byhand.setpoint_weight
+        assert fast.components == byhand.components, k
+        assert fast.fault_count == byhand.fault_count + faults
+        if gains is None:
+            assert fast.last_fault in (FAULT_SCHEDULE, FAULT_SCHEDULE_RANGE)
+
+
+def test_the_fast_path_does_not_reselect_the_law() -> None:
+    # a new value every tick re-seeds the integral in place: the law is not compiled again
+    pid = PID(2.0, 1.0, 0.01, schedule=GainSchedule(BREAKPOINTS, kp=[3.0, 2.4, 2.0], ki=1.0))
+    pid.update(1.0, 0.5, 0.001, schedule_value=1.0)
+    cfg, cls = pid._cfg, type(pid)
+    for k in range(1, 105):  # (0.688 at the end: clamped to the table, within its tolerance)
+        pid.update(1.0, 0.5, 0.001, schedule_value=1.0 - 0.003 * k)
+        assert pid._cfg is cfg and type(pid) is cls
+    assert pid.tunings[0] == 3.0
+    # back-calculation's 1 / Tt follows the gains (a new settings tuple, the same law)
+    back = PID(
+        2.0,
+        1.0,
+        anti_windup="back_calculation",
+        schedule=GainSchedule(BREAKPOINTS, kp=[3.0, 2.4, 2.0], ki=1.0),
+    )
+    back.update(1.0, 0.5, 0.001, schedule_value=1.0)
+    back.update(1.0, 0.5, 0.001, schedule_value=0.7)
+    key = back._cfg[0]
+    assert back._cfg[settings_index(key, "tt_inv")] == 1.0 / 3.0  # Ti = kp / ki
+    # every setting in the tuple is what installing the law afresh would give
+    fresh = back._law_settings()
+    assert back._cfg[1:] == tuple(fresh[f] for f in law_for(key).fields)

@@ -18,6 +18,7 @@ import inspect
 import math
 import threading
 import time
+from bisect import bisect_right as _bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Concatenate, Generic, NamedTuple, ParamSpec, TypeVar, overload
@@ -1384,28 +1385,82 @@ class PID:
             value = _real("schedule_value", value)
             if value == self._scheduled_at:  # the same value as last time: the same gains
                 return
-        gains = self._settings.schedule.lookup(value)  # type: ignore[union-attr]  # (scheduled)
-        if gains is None:
+        # (GainSchedule.lookup, inlined: the same floats)
+        low, high, xs, segments, first, last = self._settings.schedule._table  # type: ignore[union-attr]
+        if not (low <= value <= high):  # (NaN fails both)
             self.fault_count += 1
             self.last_fault = FAULT_SCHEDULE if value - value else FAULT_SCHEDULE_RANGE
             return
-        kp, ki, kd, b = gains
+        if value <= xs[0]:
+            kp, ki, kd, b = first
+        elif value >= xs[-1]:
+            kp, ki, kd, b = last
+        else:
+            x0, width, kp, dkp, ki, dki, kd, dkd, b, db = segments[_bisect_right(xs, value) - 1]
+            w = (value - x0) / width
+            kp = kp + w * dkp
+            ki = ki + w * dki
+            kd = kd + w * dkd
+            if b is not None:
+                b = b + w * db
         target = self._target
-        new = (kp, ki, kd, target[3] if b is None else b)
-        if new != target:
-            running = self._gains
-            # In place (the value changes at every tick): the integral re-seeded exactly as the
-            # retune does, then the gains the scheduled law reads (PID._gains) replaced. Else
-            # (gains published by hand and not taken yet, or a setpoint weight that crosses 1,
-            # which selects another law) the retune at the next unpack does it.
-            if target is running and (new[3] != 1.0) is (running[3] != 1.0):
-                self._reseed_for(new)
-                if self._aw == _BACK_CALCULATION:
-                    self._regain_tracking(new)
-                self._gains = self._target = new
+        running = self._gains
+        if b is None:
+            b = target[3]
+            same_law = True
+        else:  # (a setpoint weight that crosses 1 selects another law)
+            same_law = (b != 1.0) is (running[3] != 1.0)
+        new = (kp, ki, kd, b)
+        if new == target:
+            self._scheduled_at = value
+            return
+        if target is not running or not same_law:
+            # gains published by hand and not taken yet, or another law: the retune at the
+            # next unpack re-seeds the integral and takes the gains
+            self._target = new
+            self._cfg = None
+            self._scheduled_at = value
+            return
+        # In place (the value changes at every tick): the integral re-seeded exactly as the
+        # retune does (PID._reseed_for, inlined), then the gains the scheduled law reads
+        # (PID._gains) replaced.
+        y = self._prev_meas
+        if y is not None and ki != 0.0:
+            kp0, _, kd0, b0 = running
+            integral = self._integral
+            sp = self._prev_sp
+            ds = self._d_state
+            settings = self._settings
+            emap = settings.error_map
+            e0 = b0 * sp - y
+            e1 = b * sp - y
+            if emap is not None:
+                try:
+                    e0 = emap(e0)
+                    e1 = emap(e1)
+                except Exception:
+                    e1 = math.nan  # no seed: the gain change takes the step
+            band = settings.deadband
+            if band:
+                e0 = _deadbanded(e0, band)
+                e1 = _deadbanded(e1, band)
+            sat = self._sat
+            if sat == 1 or sat == -1:
+                rest = kp * e1 + kd * ds + self._ff_used
+                seeded = (self._out_max if sat > 0 else self._out_min) - rest
+                if (seeded < integral) if sat > 0 else (seeded > integral):
+                    seeded = integral
             else:
-                self._target = new
-                self._cfg = None  # the next unpack re-seeds the integral and takes them
+                seeded = integral + (kp0 * e0 - kp * e1 + (kd0 - kd) * ds)
+            if seeded - seeded == 0.0:
+                i_min = self._i_min
+                if i_min > seeded:
+                    seeded = i_min
+                i_max = self._i_max
+                self._integral = i_max if i_max < seeded else seeded
+        if self._aw == _BACK_CALCULATION:
+            self._regain_tracking(new)
+        self._gains = self._target = new
         self._scheduled_at = value
 
     def _regain_tracking(self, new: tuple[float, float, float, float]) -> None:

@@ -11,7 +11,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robustpid import PID, GainSchedule, wrap_angle
-from robustpid._law import law_for, settings_index
 from robustpid.pid import FAULT_SCHEDULE, FAULT_SCHEDULE_RANGE
 
 BREAKPOINTS = [0.7, 0.85, 1.0]
@@ -112,17 +111,12 @@ def test_the_fast_path_does_not_reselect_the_law() -> None:
         pid.update(1.0, 0.5, 0.001, schedule_value=1.0 - 0.003 * k)
         assert pid._cfg is cfg and type(pid) is cls
     assert pid.tunings[0] == 3.0
-    # back-calculation's 1 / Tt follows the gains (a new settings tuple, the same law)
-    back = PID(
-        2.0,
-        1.0,
-        anti_windup="back_calculation",
-        schedule=GainSchedule(BREAKPOINTS, kp=[3.0, 2.4, 2.0], ki=1.0),
-    )
+    # back-calculation's 1 / Tt follows the gains (the same law, which reads it from _tt_inv)
+    table = GainSchedule(BREAKPOINTS, kp=[3.0, 2.4, 2.0], ki=1.0)
+    back = PID(2.0, 1.0, anti_windup="back_calculation", schedule=table)
     back.update(1.0, 0.5, 0.001, schedule_value=1.0)
+    cfg, cls = back._cfg, type(back)
     back.update(1.0, 0.5, 0.001, schedule_value=0.7)
-    key = back._cfg[0]
-    assert back._cfg[settings_index(key, "tt_inv")] == 1.0 / 3.0  # Ti = kp / ki
-    # every setting in the tuple is what installing the law afresh would give
-    fresh = back._law_settings()
-    assert back._cfg[1:] == tuple(fresh[f] for f in law_for(key).fields)
+    assert back._cfg is cfg and type(back) is cls
+    assert back._tt_inv == 1.0 / 3.0  # Ti = kp / ki
+    assert back._tt_inv == back._law_settings()["tt_inv"]

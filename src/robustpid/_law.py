@@ -26,8 +26,9 @@ in a condition (an ``if``, a conditional expression, an ``except`` clause's type
 ``FILTER`` the raw derivative is the derivative state, so ``raw`` is renamed ``ds`` (and the
 copy ``ds = ds`` dropped); the settings a law reads are unpacked from ``self._cfg`` in the order
 of :data:`CFG_FIELDS`, and a specialised law unpacks only the ones it reads (a law with
-``SCHED`` reads the gains ``kp``, ``ki``, ``kd``, ``b`` from ``self._gains`` instead, which a
-schedule value replaces in place at every tick: ``robustpid.pid.PID._scheduled``).
+``SCHED`` reads the gains ``kp``, ``ki``, ``kd``, ``b`` from ``self._gains`` instead, and
+``tt_inv`` from ``self._tt_inv``, which a schedule value replaces in place at every tick:
+``robustpid.pid.PID._scheduled``).
 
 The feature a flag stands for is its name in lower case (``SLEW``: ``"slew"``). Which features
 a controller uses, and the values of the settings its law reads, come from its settings record
@@ -56,7 +57,6 @@ __all__ = [
     "law_for",
     "plain_class",
     "reference",
-    "settings_index",
 ]
 
 #: Fault codes left in :attr:`PID.last_fault`.
@@ -158,10 +158,12 @@ def _template(
                 feedforward=feedforward,
             )
         if SCHED:
-            # a scheduled law reads its gains from _gains, not from _cfg (which holds them too,
-            # and which a law with a schedule does not unpack them from), so that new gains at
-            # every tick cost no new settings tuple
+            # a scheduled law reads its gains (and back-calculation's 1 / Tt, which depends on
+            # them) from the controller, not from _cfg, which it does not unpack them from: new
+            # gains at every tick cost no new settings tuple (see PID._scheduled)
             kp, ki, kd, b = self._gains
+            if BACK:
+                tt_inv = self._tt_inv
         if dt is None:
             return self._clocked(setpoint, measurement, measurement_rate, feedforward)
         # a dt that is not a float is converted (an int, numpy's float32, which would otherwise
@@ -546,7 +548,8 @@ def _live(stmts: list[ast.stmt]) -> list[ast.stmt]:
     return kept
 
 
-_LIVE_GAINS = ("kp", "ki", "kd", "b")  # the gains a scheduled law reads from PID._gains
+# the settings a scheduled law reads from the controller (PID._gains, PID._tt_inv)
+_LIVE_GAINS = ("kp", "ki", "kd", "b", "tt_inv")
 
 
 def _specialised_tree(feats: frozenset[str]) -> tuple[ast.FunctionDef, tuple[str, ...]]:
@@ -573,7 +576,7 @@ def _specialised_tree(feats: frozenset[str]) -> tuple[ast.FunctionDef, tuple[str
         if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load) and n.id in CFG_FIELDS
     }
     if flags["SCHED"]:
-        read -= set(_LIVE_GAINS)  # (read from PID._gains)
+        read -= set(_LIVE_GAINS)
     fields = tuple(f for f in CFG_FIELDS if f in read)
     unpack = _cfg_unpack(tree)
     target = unpack.targets[0]
@@ -701,24 +704,6 @@ def reference(feats: frozenset[str]) -> Law:
     return Law(update, call, feats, CFG_FIELDS)
 
 
-def settings_index(feats: frozenset[str], name: str) -> int:
-    """Where the setting ``name`` is in the tuple the law for ``feats`` unpacks (``PID._cfg``).
-
-    0 if that law does not read it (position 0 is the feature set itself). A gain schedule
-    replaces back-calculation's ``tt_inv``, which depends on the gains, this way at every
-    tick (the gains themselves a scheduled law reads from ``PID._gains``).
-
-    Parameters
-    ----------
-    feats : frozenset of str
-        A feature set, as ``PID._features`` returns it (the first item of ``PID._cfg``).
-    name : str
-        One of :data:`CFG_FIELDS`.
-    """
-    fields = law_for(feats).fields
-    return 1 + fields.index(name) if name in fields else 0
-
-
 # ---------------------------------------------------------------------------- binding
 
 
@@ -764,7 +749,12 @@ def _specialised_class(base: type, law: Law) -> type:
     return type(base.__name__, (base,), namespace)
 
 
-def install(pid: PID, feats: frozenset[str], settings: dict[str, Any]) -> None:
+def install(
+    pid: PID,
+    feats: frozenset[str],
+    settings: dict[str, Any],
+    gains: tuple[float, float, float, float] | None = None,
+) -> None:
     """Make ``pid`` run the law compiled for ``feats``, with ``settings``: the one entry point.
 
     The law is bound by giving ``pid`` a subclass of its class (made once per class and
@@ -781,6 +771,11 @@ def install(pid: PID, feats: frozenset[str], settings: dict[str, Any]) -> None:
         Its feature set (``PID._features``).
     settings : dict
         Every name of :data:`CFG_FIELDS` and its value.
+    gains : (kp, ki, kd, setpoint_weight) or None
+        The gains ``settings`` were computed with (``pid._gains`` then): if ``pid._gains`` is
+        another object by the end (a gain schedule replaced them meanwhile, from another
+        thread), the settings are invalidated, so that the next update installs them again.
+        ``None``: not checked.
     """
     law = law_for(feats)
     base = plain_class(type(pid))
@@ -790,6 +785,7 @@ def install(pid: PID, feats: frozenset[str], settings: dict[str, Any]) -> None:
     pid._cfg = None
     if type(pid) is not cls:
         pid.__class__ = cls
+    pid._tt_inv = settings["tt_inv"]  # (read by a scheduled law, see PID._scheduled)
     pid._cfg = (law.key, *(settings[f] for f in law.fields))
-    if pid._target is not pid._gains:
+    if pid._target is not pid._gains or (gains is not None and pid._gains is not gains):
         pid._cfg = None  # gains published meanwhile by another thread: retune next update

@@ -41,8 +41,6 @@ from robustpid._law import FAULT_SCHEDULE as FAULT_SCHEDULE
 from robustpid._law import FAULT_SCHEDULE_RANGE as FAULT_SCHEDULE_RANGE
 from robustpid._law import FAULT_STEP as FAULT_STEP
 from robustpid._law import install, plain_class
-from robustpid._law import law_for as _law_for
-from robustpid._law import settings_index as _settings_index
 from robustpid.schedule import GainSchedule
 
 __all__ = ["ANTI_WINDUP_STRATEGIES", "DIRECTIONS", "DT_POLICIES", "PID", "PIDComponents"]
@@ -482,8 +480,6 @@ class _Settings:
 
 
 _CONFIGURING = threading.RLock()  # held by PID._configure
-_try_configuring = _CONFIGURING.acquire  # (a scheduled update's fast path, never waiting)
-_end_configuring = _CONFIGURING.release
 _AW_FEATURES = {"clamp": "clamp", "conditional": "cond", "back_calculation": "back"}
 _BACK_CALCULATION = ANTI_WINDUP_STRATEGIES.index("back_calculation")  # (PID._aw)
 _FIELDS = {f.name: f for f in dataclasses.fields(_Settings)}
@@ -741,6 +737,7 @@ class PID:
         "_settings",
         "_target",
         "_track_pending",
+        "_tt_inv",
         "fault_count",
         "last_fault",
         "stall_count",
@@ -780,6 +777,7 @@ class PID:
     _ff_used: float
     _manual_output: float
     _scheduled_at: float  # the schedule_value the gains were last taken at (NaN: none)
+    _tt_inv: float  # back-calculation's 1 / Tt with _gains, read by a scheduled law (see _law)
     fault_count: int
     stall_count: int
     last_fault: str
@@ -846,9 +844,14 @@ class PID:
             kp=kp, ki=ki, kd=kd, setpoint_weight=b, setpoint=self._setpoint
         )
 
-    def _features(self) -> frozenset[str]:
-        # the options this configuration and mode use (see robustpid._law)
-        feats = self._settings.features(self._gains)
+    def _features(
+        self, settings: _Settings | None = None, gains: _Gains | None = None
+    ) -> frozenset[str]:
+        # the options this configuration (the controller's, or ``settings`` with ``gains``) and
+        # mode use (see robustpid._law)
+        if settings is None:
+            settings, gains = self._settings, self._gains
+        feats = settings.features(gains)
         modes = []
         if not self._auto:
             modes.append("manual")
@@ -860,7 +863,10 @@ class PID:
 
     def _compile(self) -> None:
         # run the update law compiled for this configuration and mode (robustpid._law)
-        install(self, self._features(), self._law_settings())
+        # (the settings and the gains read once: install checks that they are still the ones)
+        settings = self._settings
+        gains = self._gains
+        install(self, self._features(settings, gains), settings.law_settings(gains), gains)
 
     def _law_settings(self) -> dict[str, Any]:
         # every setting the law may read (robustpid._law.CFG_FIELDS), by name
@@ -1459,29 +1465,18 @@ class PID:
                 i_max = self._i_max
                 self._integral = i_max if i_max < seeded else seeded
         if self._aw == _BACK_CALCULATION:
-            self._regain_tracking(new)
-        self._gains = self._target = new
+            # back-calculation's 1 / Tt depends on the gains: a scheduled law reads it from
+            # _tt_inv. (A setting changed meanwhile by another thread: the law is re-selected,
+            # with these gains, so that its 1 / Tt is the new settings'.)
+            settings = self._settings
+            tt_inv = settings.tracking_inverse(kp, ki, kd)
+            self._gains = self._target = new
+            self._tt_inv = tt_inv
+            if self._settings is not settings:
+                self._cfg = None
+        else:
+            self._gains = self._target = new
         self._scheduled_at = value
-
-    def _regain_tracking(self, new: tuple[float, float, float, float]) -> None:
-        # back-calculation's 1 / Tt, which depends on the gains, replaced in the law's settings
-        # (under the setters' lock, taken without waiting: a setter at work re-selects the law,
-        # which then takes the new gains from PID._gains, so no setting it installs is undone)
-        if not _try_configuring(False):
-            self._cfg = None
-            return
-        try:
-            cfg = self._cfg
-            if cfg is None:
-                return  # (re-selected at the unpack)
-            i = _settings_index(cfg[0], "tt_inv")
-            if not i or len(cfg) != len(_law_for(cfg[0]).fields) + 1:
-                self._cfg = None  # (not a specialised law's settings: re-select)
-                return
-            tt_inv = self._settings.tracking_inverse(new[0], new[1], new[2])
-            self._cfg = (*cfg[:i], tt_inv, *cfg[i + 1 :])
-        finally:
-            _end_configuring()
 
     def _retune(self) -> None:
         new = self._target

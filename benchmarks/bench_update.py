@@ -26,6 +26,14 @@ Contenders:
 (d2) the same, timed through that call form, ``pid.__call__(m, dt)``: like-for-like with (b);
 (e) robustpid's defaults with output limits (clamp anti-windup);
 (f) robustpid with every option on.
+
+The cost of a gain schedule (``PID(..., schedule=GainSchedule(...))``), timed in the same rounds
+and each against its own plain row, all three in the same loop over ``zip(ms, xs)``:
+
+(g0) robustpid, defaults + output limits (as (e), in that loop), ``pid.update(sp, m, dt)``;
+(g1) the same with a schedule, ``update(sp, m, dt, schedule_value=x)``, ``x`` constant;
+(g2) the same with ``x`` changing at every tick (a ramp through the table: the normal case);
+(h0), (h1), (h2): the same three with every option of (f) on (back-calculation included).
 """
 
 from __future__ import annotations
@@ -63,6 +71,9 @@ SETPOINT = 1.0
 DT = 0.001
 LIMITS = (-2.0, 2.0)
 TARGETS = {"d": 0.5, "f": 1.0}  # the largest ratio to simple-pid each contender should reach
+# a scheduled update whose value changes every tick, against the plain update of the same settings
+SCHEDULE_TARGET = 3.0
+SCHEDULE_ROWS = {"g1": "g0", "g2": "g0", "h1": "h0", "h2": "h0"}  # row: its plain row
 
 
 class BareCall:
@@ -81,7 +92,9 @@ class Contender:
     key: str
     label: str
     make: Callable[[], Any]
-    # "update": obj.update(sp, m, dt); "call": obj.__call__(m, dt); "instance": obj(m, dt)
+    # "update": obj.update(sp, m, dt); "call": obj.__call__(m, dt); "instance": obj(m, dt);
+    # in the loop over zip(ms, xs): "plain": obj.update(sp, m, dt); "constant" and "ramp":
+    # obj.update(sp, m, dt, schedule_value=x), x constant or changing at every tick
     style: str
 
 
@@ -101,16 +114,52 @@ def _time_call(call: Callable[[float, float], object], ms: Sequence[float]) -> i
     return time.perf_counter_ns() - t0
 
 
+def _time_plain(update: Callable[[float, float, float], object], ms: Sequence[float]) -> int:
+    sp, dt = SETPOINT, DT
+    xs = schedule_values(len(ms), "constant")
+    t0 = time.perf_counter_ns()
+    for m, _ in zip(ms, xs, strict=True):
+        update(sp, m, dt)
+    return time.perf_counter_ns() - t0
+
+
+def _time_scheduled(update: Callable[..., object], ms: Sequence[float], xs: Sequence[float]) -> int:
+    sp, dt = SETPOINT, DT
+    t0 = time.perf_counter_ns()
+    for m, x in zip(ms, xs, strict=True):
+        update(sp, m, dt, schedule_value=x)
+    return time.perf_counter_ns() - t0
+
+
+_values: dict[tuple[int, str], list[float]] = {}
+
+
+def schedule_values(n: int, kind: str) -> list[float]:
+    """The scheduling variable for ``n`` ticks: ``"constant"`` (0.9) or ``"ramp"`` (1 to 0.7)."""
+    key = (n, kind)
+    if key not in _values:
+        if kind == "constant":
+            _values[key] = [0.9] * n
+        else:
+            _values[key] = [1.0 - 0.3 * k / max(n - 1, 1) for k in range(n)]
+    return _values[key]
+
+
 def _run_once(contender: Contender, ms: Sequence[float]) -> int:
     """Time ``len(ms)`` updates of a fresh instance [ns in total]."""
     obj = contender.make()
     gc_was_on = gc.isenabled()
     gc.disable()
     try:
-        if contender.style == "call":
+        style = contender.style
+        if style == "call":
             return _time_call(obj.__call__, ms)
-        if contender.style == "instance":
+        if style == "instance":
             return _time_call(obj, ms)
+        if style == "plain":
+            return _time_plain(obj.update, ms)
+        if style in ("constant", "ramp"):
+            return _time_scheduled(obj.update, ms, schedule_values(len(ms), style))
         return _time_update(obj.update, ms)
     finally:
         if gc_was_on:
@@ -133,6 +182,30 @@ def _load_writeup() -> type | None:
     finally:
         sys.path.remove(str(REFERENCE_DIR))
     return RobustPID
+
+
+#: The options of (f) and (h0)-(h2): every feature on.
+EVERY: dict[str, Any] = {
+    "output_limits": LIMITS,
+    "anti_windup": "back_calculation",
+    "integral_limits": (-1.0, 1.0),
+    "derivative_cutoff_hz": 50.0,
+    "output_rate_limit": 1000.0,
+    "feedforward": 0.1,
+    "setpoint_weight": 0.8,
+    "max_dt": 0.1,
+    "dt_policy": "clamped",
+    "dt_limits": (0.0005, 0.002),
+}
+
+
+def _maker(options: dict[str, Any], schedule: Any = None) -> Callable[[], Any]:
+    def make() -> Any:
+        if schedule is None:
+            return robustpid.PID(KP, KI, KD, **options)
+        return robustpid.PID(KP, KI, KD, schedule=schedule, **options)
+
+    return make
 
 
 def contenders(notes: list[str]) -> list[Contender]:
@@ -196,26 +269,36 @@ def contenders(notes: list[str]) -> list[Contender]:
             "update",
         ),
         Contender(
-            "f",
-            "robustpid, every feature on",
-            lambda: pid_cls(
-                KP,
-                KI,
-                KD,
-                output_limits=LIMITS,
-                anti_windup="back_calculation",
-                integral_limits=(-1.0, 1.0),
-                derivative_cutoff_hz=50.0,
-                output_rate_limit=1000.0,
-                feedforward=0.1,
-                setpoint_weight=0.8,
-                max_dt=0.1,
-                dt_policy="clamped",
-                dt_limits=(0.0005, 0.002),
-            ),
-            "update",
+            "f", "robustpid, every feature on", lambda: pid_cls(KP, KI, KD, **EVERY), "update"
         ),
     ]
+    schedule = robustpid.GainSchedule(
+        [0.7, 0.85, 1.0], kp=[1.5 * KP, 1.2 * KP, KP], ki=[1.5 * KI, 1.2 * KI, KI], kd=KD
+    )
+    for key, label, options in (
+        ("g", "defaults + output limits", {"output_limits": LIMITS}),
+        ("h", "every feature on", EVERY),
+    ):
+        rows += [
+            Contender(
+                f"{key}0",
+                f"robustpid, {label}, no schedule",
+                _maker(options),
+                "plain",
+            ),
+            Contender(
+                f"{key}1",
+                f"robustpid, {label}, schedule_value constant",
+                _maker(options, schedule),
+                "constant",
+            ),
+            Contender(
+                f"{key}2",
+                f"robustpid, {label}, schedule_value changing every tick",
+                _maker(options, schedule),
+                "ramp",
+            ),
+        ]
     return rows
 
 
@@ -312,6 +395,20 @@ def report(
         if "b2" in best:
             line += f" (against the instance call (b2): {best[key] / best['b2']:.2f}x)"
         print(line)
+    schedule = {}
+    if any(key in best for key in SCHEDULE_ROWS):
+        print(f"\nGain schedule: each row against its own plain row (target <= {SCHEDULE_TARGET}x)")
+    for key, plain in SCHEDULE_ROWS.items():
+        if key not in best or plain not in best:
+            continue
+        ratio = best[key] / best[plain]
+        schedule[key] = {"against": plain, "ratio": ratio}
+        verdict = ""
+        if key.endswith("2"):
+            ok = ratio <= SCHEDULE_TARGET
+            schedule[key]["met"] = ok
+            verdict = f", {'MET' if ok else 'MISSED'}"
+        print(f"({key}) / ({plain}) = {ratio:.2f}x{verdict}")
     return {
         "python": platform.python_version(),
         "implementation": platform.python_implementation(),
@@ -323,6 +420,7 @@ def report(
         "results": results,
         "max_abs_difference_d_vs_simple_pid": None if agreement is None else agreement[0],
         "targets": {k: {"max_ratio": t, "met": verdicts[k]} for k, t in TARGETS.items()},
+        "schedule": {"max_ratio": SCHEDULE_TARGET, "rows": schedule},
         "notes": list(notes),
     }
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -67,6 +68,7 @@ samples = st.tuples(
     st.floats(-2.0, 2.0),  # measurement
     st.sampled_from([0.001, 0.002, 0.0007]),  # dt
     values,
+    st.booleans(),  # the value as numpy's float64 (converted: the law's other path)
 )
 
 
@@ -79,7 +81,7 @@ def test_a_value_changing_every_tick_gives_what_the_retune_by_hand_gives(
     fast = PID(1.0, 0.5, 0.01, schedule=schedule, **cfg)
     byhand = PID(1.0, 0.5, 0.01, **cfg)
     faults = 0
-    for k, (sp, y, dt, x) in enumerate(seq):
+    for k, (sp, y, dt, x, as_numpy) in enumerate(seq):
         if k == change:  # a setting changed between ticks is kept, the gains too
             fast.output_limits = byhand.output_limits = (-0.5, 0.5)
         gains = schedule.lookup(x)
@@ -91,7 +93,7 @@ def test_a_value_changing_every_tick_gives_what_the_retune_by_hand_gives(
             if new != (*byhand.tunings, byhand.setpoint_weight):  # (the same gains: no retune)
                 byhand.tunings = (kp, ki, kd)
                 byhand.setpoint_weight = new[3]
-        u = fast.update(sp, y, dt, schedule_value=x)
+        u = fast.update(sp, y, dt, schedule_value=np.float64(x) if as_numpy else x)
         v = byhand.update(sp, y, dt)
         assert u == v, k
         assert fast.integral == byhand.integral, k

@@ -43,6 +43,7 @@ import copy
 import inspect
 import linecache
 import math
+from bisect import bisect_right
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -113,14 +114,6 @@ def _template(
     ) -> float:
         if CALL:
             setpoint = self._setpoint
-        # a gain schedule takes the gains at schedule_value without a bump (in place, or through
-        # the retune below: see PID._scheduled); a bad value holds the last gains
-        if (
-            SCHED
-            and schedule_value is not None
-            and (schedule_value != self._scheduled_at or schedule_value.__class__ is not float)
-        ):
-            self._scheduled(schedule_value)
         # _cfg is None after new gains were published (PID.tunings), and another thread changing
         # a setting may leave this function and _cfg of different configurations for a moment
         # (an unpack of the wrong length, or another KEY): then re-seed, re-select and go on
@@ -149,6 +142,12 @@ def _template(
         except (TypeError, ValueError):
             key = None
         if key is not KEY:
+            if (
+                SCHED
+                and schedule_value is not None
+                and (schedule_value != self._scheduled_at or schedule_value.__class__ is not float)
+            ):
+                self._scheduled(schedule_value)  # (the gains at schedule_value, for the retune)
             self._retune()
             return self._law(
                 setpoint,
@@ -160,10 +159,121 @@ def _template(
         if SCHED:
             # a scheduled law reads its gains (and back-calculation's 1 / Tt, which depends on
             # them) from the controller, not from _cfg, which it does not unpack them from: new
-            # gains at every tick cost no new settings tuple (see PID._scheduled)
+            # gains at every tick cost no new settings tuple
             kp, ki, kd, b = self._gains
             if BACK:
                 tt_inv = self._tt_inv
+            # A schedule_value other than the last one: the gains the table gives there,
+            # without a bump, exactly as PID._scheduled takes them (inlined here for the normal
+            # case, a new float value inside the table at every tick). PID._scheduled itself
+            # takes a value to convert, a bad one (the last gains held, a fault counted), gains
+            # published by hand and not taken yet, and a setpoint weight that crosses 1
+            # (another law), and the law runs again.
+            if schedule_value is not None and (
+                schedule_value != self._scheduled_at or schedule_value.__class__ is not float
+            ):
+                s_table = self._settings.schedule._table  # type: ignore[union-attr]
+                s_low, s_high, s_xs, s_segments, s_first, s_last = s_table
+                if (
+                    schedule_value.__class__ is not float
+                    or not (s_low <= schedule_value <= s_high)
+                    or self._target is not self._gains
+                ):
+                    self._scheduled(schedule_value)
+                    return self._law(
+                        setpoint,
+                        measurement,
+                        dt,
+                        measurement_rate=measurement_rate,
+                        feedforward=feedforward,
+                    )
+                # the lookup (GainSchedule.lookup: the same floats)
+                if schedule_value <= s_xs[0]:
+                    s_kp, s_ki, s_kd, s_b = s_first
+                elif schedule_value >= s_xs[-1]:
+                    s_kp, s_ki, s_kd, s_b = s_last
+                else:
+                    s_x0, s_width, s_kp, s_dkp, s_ki, s_dki, s_kd, s_dkd, s_b, s_db = s_segments[
+                        bisect_right(s_xs, schedule_value) - 1
+                    ]
+                    s_w = (schedule_value - s_x0) / s_width
+                    s_kp = s_kp + s_w * s_dkp
+                    s_ki = s_ki + s_w * s_dki
+                    s_kd = s_kd + s_w * s_dkd
+                    if s_b is not None:
+                        s_b = s_b + s_w * s_db
+                if s_b is None:
+                    s_b = b
+                elif (s_b == 1.0) if WEIGHT else (s_b != 1.0):
+                    self._scheduled(schedule_value)  # (another law)
+                    return self._law(
+                        setpoint,
+                        measurement,
+                        dt,
+                        measurement_rate=measurement_rate,
+                        feedforward=feedforward,
+                    )
+                s_new = (s_kp, s_ki, s_kd, s_b)
+                if s_new != self._gains:
+                    # the integral re-seeded exactly as the retune does (PID._reseed_for)
+                    s_y = self._prev_meas
+                    if s_y is not None and s_ki != 0.0:
+                        s_integral = self._integral
+                        s_sp = self._prev_sp
+                        s_ds = self._d_state
+                        s_e0 = b * s_sp - s_y
+                        s_e1 = s_b * s_sp - s_y
+                        if EMAP:
+                            try:
+                                s_e0 = emap(s_e0)
+                                s_e1 = emap(s_e1)
+                            except Exception:
+                                s_e1 = math.nan  # no seed: the gain change takes the step
+                        if DEADBAND:
+                            if s_e0 > band:
+                                s_e0 = s_e0 - band
+                            elif s_e0 < -band:
+                                s_e0 = s_e0 + band
+                            else:
+                                s_e0 = s_e0 - s_e0
+                            if s_e1 > band:
+                                s_e1 = s_e1 - band
+                            elif s_e1 < -band:
+                                s_e1 = s_e1 + band
+                            else:
+                                s_e1 = s_e1 - s_e1
+                        s_sat = self._sat
+                        if s_sat == 1 or s_sat == -1:
+                            s_seeded = (hi if s_sat > 0 else lo) - (
+                                s_kp * s_e1 + s_kd * s_ds + self._ff_used
+                            )
+                            if (s_seeded < s_integral) if s_sat > 0 else (s_seeded > s_integral):
+                                s_seeded = s_integral
+                        else:
+                            s_seeded = s_integral + (kp * s_e0 - s_kp * s_e1 + (kd - s_kd) * s_ds)
+                        if s_seeded - s_seeded == 0.0:
+                            if ILIM:
+                                if i_min > s_seeded:
+                                    s_seeded = i_min
+                                if i_max < s_seeded:
+                                    s_seeded = i_max
+                            self._integral = s_seeded
+                    kp = s_kp
+                    ki = s_ki
+                    kd = s_kd
+                    b = s_b
+                    if BACK:
+                        # (1 / Tt with these gains; a setting changed meanwhile by another
+                        # thread: the next update re-selects the law, with these gains)
+                        s_settings = self._settings
+                        tt_inv = s_settings.tracking_inverse(kp, ki, kd)
+                        self._gains = self._target = s_new
+                        self._tt_inv = tt_inv
+                        if self._settings is not s_settings:
+                            self._cfg = None
+                    else:
+                        self._gains = self._target = s_new
+                self._scheduled_at = schedule_value
         if dt is None:
             return self._clocked(setpoint, measurement, measurement_rate, feedforward)
         # a dt that is not a float is converted (an int, numpy's float32, which would otherwise

@@ -5,6 +5,7 @@ gives, i.e. a controller without a schedule whose gains are assigned by hand bef
 from __future__ import annotations
 
 import math
+import threading
 from typing import Any
 
 import numpy as np
@@ -12,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robustpid import PID, GainSchedule, wrap_angle
+from robustpid._law import law_for
 from robustpid.pid import FAULT_SCHEDULE, FAULT_SCHEDULE_RANGE
 
 BREAKPOINTS = [0.7, 0.85, 1.0]
@@ -122,3 +124,34 @@ def test_the_fast_path_does_not_reselect_the_law() -> None:
     assert back._cfg is cfg and type(back) is cls
     assert back._tt_inv == 1.0 / 3.0  # Ti = kp / ki
     assert back._tt_inv == back._law_settings()["tt_inv"]
+
+
+def test_a_setting_changed_from_another_thread_is_kept_while_the_gains_change_every_tick() -> None:
+    # the fast path never writes the law's settings tuple: a setter running in another thread
+    # between (or during) scheduled updates is never undone, and 1 / Tt follows both
+    table = GainSchedule(BREAKPOINTS, kp=[3.0, 2.4, 2.0], ki=[1.5, 1.2, 1.0], kd=0.01)
+    pid = PID(2.0, 1.0, 0.01, anti_windup="back_calculation", schedule=table)
+    stop = threading.Event()
+    limits = [(-1.0, 1.0), (-2.0, 2.0)]
+
+    def setter() -> None:
+        k = 0
+        while not stop.is_set():
+            pid.output_limits = limits[k % 2]
+            pid.tracking_time = [None, 0.5][k % 2]
+            k += 1
+
+    worker = threading.Thread(target=setter)
+    worker.start()
+    try:
+        for k in range(20_000):
+            pid.update(1.0, 0.5, 0.001, schedule_value=1.0 - 0.3 * (k % 1000) / 1000)
+    finally:
+        stop.set()
+        worker.join()
+    pid.update(1.0, 0.5, 0.001, schedule_value=0.8)  # (re-selects if the last change asked it)
+    fresh = pid._law_settings()
+    assert pid._cfg is not None
+    assert pid._cfg[1:] == tuple(fresh[f] for f in law_for(pid._cfg[0]).fields)
+    assert pid._tt_inv == fresh["tt_inv"]
+    assert pid.output_limits == limits[0] or pid.output_limits == limits[1]

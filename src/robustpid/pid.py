@@ -657,7 +657,10 @@ class PID:
         counts a fault (``FAULT_SCHEDULE``, ``FAULT_SCHEDULE_RANGE`` in :attr:`last_fault`);
         the command is still computed, with the held gains. Without a schedule the update has
         no ``schedule_value`` parameter at all (its law is compiled without it): passing one is
-        a ``TypeError``. Fixed at construction.
+        a ``TypeError``. A value that changes at every tick (the normal case) costs less than
+        three plain updates of the same settings: the law re-seeds the integral and takes the
+        new gains in place, without being selected again (``benchmarks/bench_update.py``, rows
+        g and h). Fixed at construction.
     clock : callable
         A monotonic clock in seconds, read only by ``update(..., dt=None)`` (default
         :func:`time.monotonic`). Inject a fake one in tests.

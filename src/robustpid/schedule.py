@@ -77,7 +77,8 @@ class GainSchedule:
     (``robustpid.pid.FAULT_SCHEDULE``), as does one beyond the tolerance: in both cases the
     command is still computed, with the held gains. The controller runs with the gains it was
     built with until the first ``schedule_value``; assigning its gains by hand lasts until the
-    next one.
+    next one. The table is precomputed when it is made, so a lookup is one bisection and four
+    multiply-adds (a controller does it inline at each tick whose value changed).
 
     Examples
     --------

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from robustpid import PID, GainSchedule, wrap_angle
-from robustpid._law import law_for
+from robustpid._law import CFG_FIELDS, law_for, reference
 from robustpid.pid import FAULT_SCHEDULE, FAULT_SCHEDULE_RANGE
 
 BREAKPOINTS = [0.7, 0.85, 1.0]
@@ -155,3 +155,29 @@ def test_a_setting_changed_from_another_thread_is_kept_while_the_gains_change_ev
     assert pid._cfg[1:] == tuple(fresh[f] for f in law_for(pid._cfg[0]).fields)
     assert pid._tt_inv == fresh["tt_inv"]
     assert pid.output_limits == limits[0] or pid.output_limits == limits[1]
+
+
+def test_the_general_law_takes_the_schedule_as_the_specialised_one_does() -> None:
+    # the template run with its flags as variables (robustpid._law.reference) computes the fast
+    # path exactly as the law specialised for the feature set does
+    table = GainSchedule(BREAKPOINTS, kp=[3.0, 2.4, 2.0], ki=[1.5, 0.0, 1.0], kd=[0.0, 0.1, 0.05])
+    options: dict[str, Any] = {
+        "schedule": table,
+        "anti_windup": "back_calculation",
+        "output_limits": (-1.0, 1.0),
+        "deadband": 0.05,
+        "error_map": _squash,
+        "setpoint_weight": 0.7,
+    }
+    fast = PID(2.0, 1.0, 0.01, **options)
+    slow = PID(2.0, 1.0, 0.01, **options)
+    feats = fast._features()
+    assert {"sched", "back", "deadband", "emap", "weight"} <= feats
+    general = reference(feats)
+    for k in range(200):
+        sp, y, x = 1.0 + 0.5 * math.sin(0.1 * k), 0.3 * math.cos(0.07 * k), 1.0 - 0.0015 * k
+        slow._cfg = (feats, *(slow._law_settings()[f] for f in CFG_FIELDS))
+        u = fast.update(sp, y, 0.001, schedule_value=x)
+        v = general.update(slow, sp, y, 0.001, None, None, x)
+        assert u == v and fast.integral == slow.integral, k
+        assert fast.tunings == slow.tunings, k

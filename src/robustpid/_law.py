@@ -172,8 +172,7 @@ def _template(
             if schedule_value is not None and (
                 schedule_value != self._scheduled_at or schedule_value.__class__ is not float
             ):
-                s_table = self._settings.schedule._table  # type: ignore[union-attr]
-                s_low, s_high, s_xs, s_segments, s_first, s_last = s_table
+                s_low, s_high, s_xs, s_segments, s_first, s_last = self._settings.schedule._table  # type: ignore[union-attr]
                 if (
                     schedule_value.__class__ is not float
                     or not (s_low <= schedule_value <= s_high)
@@ -222,7 +221,10 @@ def _template(
                         s_sp = self._prev_sp
                         s_ds = self._d_state
                         s_e0 = b * s_sp - s_y
-                        s_e1 = s_b * s_sp - s_y
+                        if WEIGHT or EMAP:
+                            s_e1 = s_b * s_sp - s_y
+                        else:
+                            s_e1 = s_e0  # (b and s_b are 1: the same float)
                         if EMAP:
                             try:
                                 s_e0 = emap(s_e0)

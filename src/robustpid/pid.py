@@ -18,6 +18,7 @@ import inspect
 import math
 import threading
 import time
+from bisect import bisect_right as _bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Concatenate, Generic, NamedTuple, ParamSpec, TypeVar, overload
@@ -480,6 +481,7 @@ class _Settings:
 
 _CONFIGURING = threading.RLock()  # held by PID._configure
 _AW_FEATURES = {"clamp": "clamp", "conditional": "cond", "back_calculation": "back"}
+_BACK_CALCULATION = ANTI_WINDUP_STRATEGIES.index("back_calculation")  # (PID._aw)
 _FIELDS = {f.name: f for f in dataclasses.fields(_Settings)}
 
 
@@ -655,7 +657,10 @@ class PID:
         counts a fault (``FAULT_SCHEDULE``, ``FAULT_SCHEDULE_RANGE`` in :attr:`last_fault`);
         the command is still computed, with the held gains. Without a schedule the update has
         no ``schedule_value`` parameter at all (its law is compiled without it): passing one is
-        a ``TypeError``. Fixed at construction.
+        a ``TypeError``. A value that changes at every tick (the normal case) costs less than
+        three plain updates of the same settings: the law re-seeds the integral and takes the
+        new gains in place, without being selected again (``benchmarks/bench_update.py``, rows
+        g and h). Fixed at construction.
     clock : callable
         A monotonic clock in seconds, read only by ``update(..., dt=None)`` (default
         :func:`time.monotonic`). Inject a fake one in tests.
@@ -735,6 +740,7 @@ class PID:
         "_settings",
         "_target",
         "_track_pending",
+        "_tt_inv",
         "fault_count",
         "last_fault",
         "stall_count",
@@ -774,6 +780,7 @@ class PID:
     _ff_used: float
     _manual_output: float
     _scheduled_at: float  # the schedule_value the gains were last taken at (NaN: none)
+    _tt_inv: float  # back-calculation's 1 / Tt with _gains, read by a scheduled law (see _law)
     fault_count: int
     stall_count: int
     last_fault: str
@@ -840,9 +847,14 @@ class PID:
             kp=kp, ki=ki, kd=kd, setpoint_weight=b, setpoint=self._setpoint
         )
 
-    def _features(self) -> frozenset[str]:
-        # the options this configuration and mode use (see robustpid._law)
-        feats = self._settings.features(self._gains)
+    def _features(
+        self, settings: _Settings | None = None, gains: _Gains | None = None
+    ) -> frozenset[str]:
+        # the options this configuration (the controller's, or ``settings`` with ``gains``) and
+        # mode use (see robustpid._law)
+        if settings is None:
+            settings, gains = self._settings, self._gains
+        feats = settings.features(gains)
         modes = []
         if not self._auto:
             modes.append("manual")
@@ -854,7 +866,10 @@ class PID:
 
     def _compile(self) -> None:
         # run the update law compiled for this configuration and mode (robustpid._law)
-        install(self, self._features(), self._law_settings())
+        # (the settings and the gains read once: install checks that they are still the ones)
+        settings = self._settings
+        gains = self._gains
+        install(self, self._features(settings, gains), settings.law_settings(gains), gains)
 
     def _law_settings(self) -> dict[str, Any]:
         # every setting the law may read (robustpid._law.CFG_FIELDS), by name
@@ -1371,30 +1386,110 @@ class PID:
         return out
 
     def _scheduled(self, value: float) -> None:
-        # update(..., schedule_value=value) with a gain schedule: publish the gains at ``value``
-        # (the next unpack re-seeds the integral, as a retune does), or hold the last ones and
-        # count a fault for a value that is not finite or beyond the table's tolerance
+        # update(..., schedule_value=value) with a gain schedule, for a value other than the
+        # last one: take the gains at ``value`` without a bump, or hold the last ones and count
+        # a fault for a value that is not finite or beyond the table's tolerance. The law calls
+        # this before it reads _cfg, so that this tick runs with the new gains.
         if value.__class__ is not float:
             value = _real("schedule_value", value)
-        if value == self._scheduled_at:  # the same value as last time: the same gains
-            return
-        schedule = self._settings.schedule
-        assert schedule is not None  # (only a scheduled law calls this)
-        gains = schedule.lookup(value)
-        if gains is None:
+            if value == self._scheduled_at:  # the same value as last time: the same gains
+                return
+        # (GainSchedule.lookup, inlined: the same floats)
+        low, high, xs, segments, first, last = self._settings.schedule._table  # type: ignore[union-attr]
+        if not (low <= value <= high):  # (NaN fails both)
             self.fault_count += 1
             self.last_fault = FAULT_SCHEDULE if value - value else FAULT_SCHEDULE_RANGE
             return
-        kp, ki, kd, b = gains
+        if value <= xs[0]:
+            kp, ki, kd, b = first
+        elif value >= xs[-1]:
+            kp, ki, kd, b = last
+        else:
+            x0, width, kp, dkp, ki, dki, kd, dkd, b, db = segments[_bisect_right(xs, value) - 1]
+            w = (value - x0) / width
+            kp = kp + w * dkp
+            ki = ki + w * dki
+            kd = kd + w * dkd
+            if b is not None:
+                b = b + w * db
         target = self._target
-        new = (kp, ki, kd, target[3] if b is None else b)
-        if new != target:
+        running = self._gains
+        if b is None:
+            b = target[3]
+            same_law = True
+        else:  # (a setpoint weight that crosses 1 selects another law)
+            same_law = (b != 1.0) is (running[3] != 1.0)
+        new = (kp, ki, kd, b)
+        if new == target:
+            self._scheduled_at = value
+            return
+        if target is not running or not same_law:
+            # gains published by hand and not taken yet, or another law: the retune at the
+            # next unpack re-seeds the integral and takes the gains
             self._target = new
-            self._cfg = None  # the next unpack re-seeds the integral and takes them
+            self._cfg = None
+            self._scheduled_at = value
+            return
+        # In place (the value changes at every tick): the integral re-seeded exactly as the
+        # retune does (PID._reseed_for, inlined), then the gains the scheduled law reads
+        # (PID._gains) replaced.
+        y = self._prev_meas
+        if y is not None and ki != 0.0:
+            kp0, _, kd0, b0 = running
+            integral = self._integral
+            sp = self._prev_sp
+            ds = self._d_state
+            settings = self._settings
+            emap = settings.error_map
+            e0 = b0 * sp - y
+            e1 = b * sp - y
+            if emap is not None:
+                try:
+                    e0 = emap(e0)
+                    e1 = emap(e1)
+                except Exception:
+                    e1 = math.nan  # no seed: the gain change takes the step
+            band = settings.deadband
+            if band:
+                e0 = _deadbanded(e0, band)
+                e1 = _deadbanded(e1, band)
+            sat = self._sat
+            if sat == 1 or sat == -1:
+                rest = kp * e1 + kd * ds + self._ff_used
+                seeded = (self._out_max if sat > 0 else self._out_min) - rest
+                if (seeded < integral) if sat > 0 else (seeded > integral):
+                    seeded = integral
+            else:
+                seeded = integral + (kp0 * e0 - kp * e1 + (kd0 - kd) * ds)
+            if seeded - seeded == 0.0:
+                i_min = self._i_min
+                if i_min > seeded:
+                    seeded = i_min
+                i_max = self._i_max
+                self._integral = i_max if i_max < seeded else seeded
+        if self._aw == _BACK_CALCULATION:
+            # back-calculation's 1 / Tt depends on the gains: a scheduled law reads it from
+            # _tt_inv. (A setting changed meanwhile by another thread: the law is re-selected,
+            # with these gains, so that its 1 / Tt is the new settings'.)
+            settings = self._settings
+            tt_inv = settings.tracking_inverse(kp, ki, kd)
+            self._gains = self._target = new
+            self._tt_inv = tt_inv
+            if self._settings is not settings:
+                self._cfg = None
+        else:
+            self._gains = self._target = new
         self._scheduled_at = value
 
     def _retune(self) -> None:
         new = self._target
+        self._reseed_for(new)
+        self._gains = new
+        self._compile()
+
+    def _reseed_for(self, new: tuple[float, float, float, float]) -> None:
+        # the integral that keeps the command where it is as the gains go from self._gains to
+        # ``new`` (Astrom-Hagglund's bumpless parameter change, see tunings)
         kp0, _, kd0, b0 = self._gains
         kp1, _, kd1, b1 = new
         y = self._prev_meas
@@ -1428,9 +1523,12 @@ class PID:
             else:
                 seeded = integral + (kp0 * e0 - kp1 * e1 + (kd0 - kd1) * ds)
             if seeded - seeded == 0.0:  # else a term overflowed: no seed, the retune takes the step
-                self._integral = min(max(seeded, self._i_min), self._i_max)
-        self._gains = new
-        self._compile()
+                # (min(max(seeded, i_min), i_max), without the builtins' cost)
+                i_min = self._i_min
+                if i_min > seeded:
+                    seeded = i_min
+                i_max = self._i_max
+                self._integral = i_max if i_max < seeded else seeded
 
     def __call__(
         self,

@@ -211,7 +211,8 @@ def test_analyze_the_bench_log(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert out_png.stat().st_size > 10_000
     # the guide quotes the roll line as printed
     guide = (Path(__file__).resolve().parents[1] / "docs" / "guides" / "logs.md").read_text()
-    quoted = guide.split("```text\n", 1)[1].split("```", 1)[0]
+    blocks = [b.split("```", 1)[0] for b in guide.split("```text\n")[1:]]
+    (quoted,) = [b for b in blocks if b.startswith("roll: ")]
     (printed,) = [line for line in out.splitlines() if line.startswith("roll: ")]
     assert " ".join(quoted.split()) == printed
 

@@ -83,6 +83,8 @@ RULES: dict[type, dict[str, str]] = {
         "drag": "nonnegative",
         "thrust_max": "positive",
         "motor_tau": "nonnegative",
+        "battery_sag": "share",
+        "sag_time": "positive",
     },
     PlanarQuadrotorParams: {
         "mass": "positive",
@@ -124,9 +126,15 @@ BAD_VALUES = {
     "nonnegative": (NAN, INF, -INF, -1e-9),
     "optional_positive": (NAN, INF, 0.0, -1.0),
     "fraction": (NAN, INF, 0.0, -0.1, 1.5),
+    "share": (NAN, INF, -1e-9, 1.0, 1.5),  # [0, 1)
 }
 #: Values at the edge of each range that must stay accepted.
-EDGE_VALUES = {"nonnegative": (0.0,), "optional_positive": (None,), "fraction": (1.0,)}
+EDGE_VALUES = {
+    "nonnegative": (0.0,),
+    "optional_positive": (None,),
+    "fraction": (1.0,),
+    "share": (0.0, 0.999),
+}
 
 VALUE_CASES = [
     pytest.param(cls, field, bad, id=f"{cls.__name__}.{field}={bad}")

@@ -34,6 +34,7 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
             "robustpid.smith",
             "robustpid._estimators",
             "robustpid._notch",
+            "robustpid._lazy",
         ),
     ),
     ("plants", ("robustpid.plants",)),
@@ -152,7 +153,9 @@ def test_no_private_name_crosses_a_package(path: Path) -> None:
         if not name.startswith("_") or name.startswith("__"):
             continue
         if module == "robustpid":  # `from robustpid import _validate`: the core's shared modules
-            assert name in ("_validate", "_files", "_cliargs"), f"{here}:{line} imports {name}"
+            assert name in ("_validate", "_files", "_cliargs", "_lazy"), (
+                f"{here}:{line} imports {name}"
+            )
             continue
         assert _package(module) == _package(here), (
             f"{here}:{line} imports the private {module}.{name} from another package"

@@ -17,8 +17,9 @@ settles" returns, non-finite samples) are written in each submodule's docstring.
 imported when first used, so the standard-library half loads without numpy.
 """
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from robustpid import _lazy
 
 if TYPE_CHECKING:
     from robustpid.analysis.closedloop import (
@@ -79,17 +80,7 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy.exports(__name__, _EXPORTS, globals())
 
 
 __all__ = [

@@ -5,8 +5,9 @@ when first used: the rigs (:mod:`robustpid.sim.rigs`) and the hardware parts loa
 third-party package, so the command line builds its choices from :data:`RIGS` without numpy.
 """
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from robustpid import _lazy
 
 if TYPE_CHECKING:
     from robustpid.sim.core import (
@@ -57,17 +58,7 @@ _EXPORTS = {
 }
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy.exports(__name__, _EXPORTS, globals())
 
 
 __all__ = [

@@ -456,7 +456,7 @@ def test_telemetrys_own_files_read_back_with_gains_and_limits(tmp_path: Path, su
     path = tmp_path / f"run{suffix}"
     rate, tau = 500.0, 0.05
     _, sp, _, _ = logfiles.simulated_loop(seconds=20.0, rate_hz=rate)
-    pid = PID(4.0, 60.0, 0.0, output_limits=(-3.0, 3.0))
+    pid = PID(4.0, 60.0, 0.0, output_limits=(-3.0, 3.0), derivative_cutoff_hz=50.0)
     y, a = 0.0, math.exp(-1.0 / (rate * tau))
     with Recorder(path, config={"rig": "first-order"}) as rec:
         loop = rec.loop("speed", pid)
@@ -467,7 +467,7 @@ def test_telemetrys_own_files_read_back_with_gains_and_limits(tmp_path: Path, su
     table = read_log(path)
     assert table.format == suffix[1:] and loop_names(table) == ["speed"]
     signals = loop_signals(table, "speed")
-    assert signals.gains == {"kp": 4.0, "ki": 60.0, "kd": 0.0}
+    assert signals.gains == {"kp": 4.0, "ki": 60.0, "kd": 0.0, "d_cutoff_hz": 50.0}
     assert signals.limits == (-3.0, 3.0)
     assert np.allclose(signals.setpoint, sp[: signals.setpoint.size])
     report, _ = analyze_log(table)

@@ -79,7 +79,7 @@ class LoopSignals:
         The controller's output on the grid, where the log has it.
     gains : dict of str to float
         ``kp``, ``ki``, ``kd``, ``kff`` where known (PX4: from the parameters, P, I and D
-        scaled by ``MC_*RATE_K``).
+        scaled by ``MC_*RATE_K``), and ``d_cutoff_hz`` from robustpid's own logs.
     sources : dict of str to str
         The signal each series came from (``"setpoint"`` -> ``"vehicle_rates_setpoint.roll"``).
     units : str
@@ -551,8 +551,16 @@ def _config_gains(
     if chosen is None:
         return {}, None
     out = {}
-    for key in ("kp", "ki", "kd", "kff"):
-        val = chosen.get(key)
+    # (the D filter's cutoff too: tune_from_log judges the current gains with it)
+    names = {
+        "kp": "kp",
+        "ki": "ki",
+        "kd": "kd",
+        "kff": "kff",
+        "d_cutoff_hz": "derivative_cutoff_hz",
+    }
+    for key, name in names.items():
+        val = chosen.get(name)
         if isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val):
             out[key] = float(val)
     lim = chosen.get("output_limits")

@@ -618,3 +618,31 @@ def test_a_plot_without_an_image_suffix_or_two_outputs_on_one_file_are_refused_f
     assert main(argv) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []  # nothing ran, nothing was written
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("signum", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_ends_a_long_analysis_and_leaves_no_file(
+    signum: int, status: int, tmp_path: Path
+) -> None:
+    np = pytest.importorskip("numpy")
+    n = 1_200_000  # 20 minutes of a 1 kHz loop: several seconds to read and analyse
+    rng = np.random.default_rng(0)
+    t = np.arange(n) * 1e-3
+    sp = np.repeat(rng.uniform(-1.0, 1.0, n // 500), 500)
+    y = np.cumsum(rng.normal(0.0, 1e-3, n))
+    log = tmp_path / "long.csv"
+    np.savetxt(
+        log, np.c_[t, sp, y], delimiter=",", header="time_s,sp,meas", comments="", fmt="%.6f"
+    )
+    report = tmp_path / "report.json"
+    columns = ["--time", "time_s", "--setpoint", "sp", "--measurement", "meas"]
+    proc = _start(["analyze", str(log), *columns, "--json", str(report)])
+    time.sleep(1.5)  # past the imports, into the reading
+    assert proc.poll() is None
+    code, err, took = _signal_and_wait(proc, signum, group=False)
+    assert code == status, err
+    assert took < EXIT_BOUND_S
+    assert "Traceback" not in err
+    assert err.splitlines()[-1].startswith("robustpid analyze: interrupted"), err
+    assert not report.exists()

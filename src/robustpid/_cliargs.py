@@ -48,6 +48,7 @@ __all__ = [
     "EXIT_USAGE",
     "EXTRAS",
     "IMAGE_SUFFIXES",
+    "Examples",
     "Interrupted",
     "MissingExtraError",
     "Parser",
@@ -62,6 +63,7 @@ __all__ = [
     "output_file",
     "per_target",
     "require",
+    "structured",
     "to_json",
     "write_json",
 ]
@@ -153,6 +155,49 @@ def number(
 
 def _writable_dir(folder: Path) -> bool:
     return folder.is_dir() and os.access(folder, os.W_OK | os.X_OK)
+
+
+class Examples:
+    """The ``choices`` of an option whose ``type`` parses and checks a structured value.
+
+    Every value the type returned is accepted (the type is the check); iterating gives the
+    examples that ``--help`` and the bad-input tests show.
+
+    Parameters
+    ----------
+    *examples : str
+        Valid values of the option, as typed.
+    """
+
+    def __init__(self, *examples: str) -> None:
+        self.examples = examples
+
+    def __contains__(self, value: object) -> bool:
+        return True
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.examples)
+
+
+def structured(parse: Callable[[str], Any], name: str) -> Callable[[str], Any]:
+    """An argparse ``type`` from ``parse``: its ``ValueError`` becomes the option's one-line error.
+
+    Parameters
+    ----------
+    parse : callable
+        ``(text) -> value``, raising ``ValueError`` with the message for a bad value.
+    name : str
+        The type's name (argparse prints it in some messages).
+    """
+
+    def check(text: str) -> Any:
+        try:
+            return parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    check.__name__ = name
+    return check
 
 
 def output_file(text: str) -> str:

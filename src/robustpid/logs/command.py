@@ -12,17 +12,18 @@ import argparse
 import re
 import sys
 import textwrap
-from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 from robustpid._cliargs import (
+    Examples,
     UsageError,
     distinct_outputs,
     exit_statuses,
     image_file,
     output_file,
     require,
+    structured,
     write_json,
 )
 
@@ -48,30 +49,6 @@ TIME_UNITS = ("s", "ms", "us", "ns")
 _LOOP_NAME = re.compile(r"[A-Za-z0-9_.]+")
 #: The gains ``--gains`` takes.
 GAIN_NAMES = ("kp", "ki", "kd", "kff")
-
-
-class _Checked:
-    # ``choices`` of an option whose ``type`` checks the value: every value the type returned is
-    # accepted; iterating gives examples (the type is the check)
-    def __init__(self, *examples: str) -> None:
-        self.examples = examples
-
-    def __contains__(self, value: object) -> bool:
-        return True
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self.examples)
-
-
-def _checked(parse: Callable[[str], Any], name: str) -> Callable[[str], Any]:
-    def check(text: str) -> Any:
-        try:
-            return parse(text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
-
-    check.__name__ = name
-    return check
 
 
 def _axis(text: str) -> str:
@@ -381,8 +358,8 @@ def register(subparsers: Any) -> None:
     )
     cmd.add_argument(
         "--axis",
-        type=_checked(_axis, "axis"),
-        choices=_Checked(*AXES),
+        type=structured(_axis, "axis"),
+        choices=Examples(*AXES),
         default="all",
         metavar="AXIS",
         help=(
@@ -431,8 +408,8 @@ def add_log_options(tune: argparse.ArgumentParser) -> None:
     tune.add_argument(
         "--axis",
         dest="log_axis",
-        type=_checked(_axis, "axis"),
-        choices=_Checked("roll", "pitch", "yaw"),
+        type=structured(_axis, "axis"),
+        choices=Examples("roll", "pitch", "yaw"),
         default=None,
         metavar="AXIS",
         help="--log only: the loop, roll, pitch or yaw (PX4's rate loops) or a robustpid loop "
@@ -440,8 +417,8 @@ def add_log_options(tune: argparse.ArgumentParser) -> None:
     )
     tune.add_argument(
         "--gains",
-        type=_checked(parse_gains, "gains"),
-        choices=_Checked("kp=0.15,ki=0.2,kd=0.003"),
+        type=structured(parse_gains, "gains"),
+        choices=Examples("kp=0.15,ki=0.2,kd=0.003"),
         default=None,
         metavar="kp=..,ki=..,kd=..",
         help="--log only: the controller's gains during the log (default: the log's parameters "

@@ -12,11 +12,17 @@ import importlib.util
 import math
 import sys
 import time
-from collections.abc import Callable, Iterator
 from typing import IO, Any
 
 from robustpid import _cliargs
-from robustpid._cliargs import UsageError, number, output_dir, output_file
+from robustpid._cliargs import (
+    Examples,
+    UsageError,
+    number,
+    output_dir,
+    output_file,
+    structured,
+)
 from robustpid.sim.rigs import RIGS
 from robustpid.sweep import PLANTS
 
@@ -37,30 +43,6 @@ MAX_CHUNK = 100_000
 #: loads no numpy, so they are named here; a test checks that the two agree).
 CONTROLLERS = ("textbook", "anti_windup", "anti_windup_lowpass", "cascaded", "lqr")
 BACKENDS = ("processes", "dask")
-
-
-class _Checked:
-    # ``choices`` of an option whose ``type`` parses and checks a structured value: every value
-    # the type returned is accepted; iterating gives examples (the type is the check)
-    def __init__(self, *examples: str) -> None:
-        self.examples = examples
-
-    def __contains__(self, value: object) -> bool:
-        return True
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self.examples)
-
-
-def _structured(parse: Callable[[str], Any], name: str) -> Callable[[str], Any]:
-    def check(text: str) -> Any:
-        try:
-            return parse(text)
-        except ValueError as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from None
-
-    check.__name__ = name
-    return check
 
 
 def _vary(text: str) -> Any:
@@ -274,8 +256,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     sweep.add_argument(
         "--vary",
         action="append",
-        type=_structured(_vary, "vary"),
-        choices=_Checked("mass=0.4:0.6", "gyro_noise=normal:0.05:0.01"),
+        type=structured(_vary, "vary"),
+        choices=Examples("mass=0.4:0.6", "gyro_noise=normal:0.05:0.01"),
         metavar="NAME=LO:HI",
         help="draw a rig field per episode: NAME=LO:HI uniform, NAME=normal:MEAN:STD a normal "
         "truncated to the field's valid range; repeatable (fields: mass, length, friction, "
@@ -285,8 +267,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     sweep.add_argument(
         "--grid",
         action="append",
-        type=_structured(_grid, "grid"),
-        choices=_Checked("kp=5:20:16"),
+        type=structured(_grid, "grid"),
+        choices=Examples("kp=5:20:16"),
         metavar="NAME=LO:HI:COUNT",
         help="sweep a controller setting over COUNT (1 to 1000) evenly spaced values > 0; "
         "repeatable, every combination runs the same episodes (settings: kp, ki, kd, "
@@ -316,8 +298,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     sweep.add_argument(
         "--controllers",
-        type=_structured(_controllers, "controllers"),
-        choices=_Checked("cascaded,lqr"),
+        type=structured(_controllers, "controllers"),
+        choices=Examples("cascaded,lqr"),
         default=None,
         metavar="NAME,...",
         help=f"among {', '.join(CONTROLLERS)} (default: all that have every --grid setting)",
@@ -331,8 +313,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     sweep.add_argument(
         "--scheduler",
-        type=_structured(_scheduler, "scheduler"),
-        choices=_Checked("tcp://127.0.0.1:8786"),
+        type=structured(_scheduler, "scheduler"),
+        choices=Examples("tcp://127.0.0.1:8786"),
         default=None,
         metavar="ADDRESS",
         help="a running Dask scheduler, [tcp://]HOST:PORT (implies --backend dask)",
